@@ -21,7 +21,7 @@ on those times: a run to each sample time continued from a checkpoint, so a run 
 down keeps its curve up to the last sample before the failure and is reported as failed).
 Tables: ``kh_M.md`` (M at t = 1, 1.5, 2 and the ratio to the grid, status), ``cost.md``.
 Figures: ``kh_M.png`` (M(t) of every scheme with the grid's), ``kh_maps_n<N>.png`` (density
-maps at t = 1, 1.5, 2 beside the grid's). Headline ``kh_growth`` = M(1.5) / M_grid(1.5) at the
+maps at t = 1, 1.5, 2 beside the grid's). Headline ``kh_growth`` = M(1) / M_grid(1) at the
 largest n of the ``flow`` settings (closer to 1 is better).
 """
 from __future__ import annotations
@@ -58,7 +58,7 @@ SETTINGS_MAIN, SETTINGS_EXTRA = "flow", "default"
 DT_SAMPLE = 0.05
 MAP_TIMES = (1.0, 1.5, 2.0)
 TABLE_TIMES = (1.0, 1.5, 2.0)
-HEADLINE_T = 1.5
+HEADLINE_T = 1.0      # the issue's t = 1 (disph within 20% of the grid); M(1.5) is in kh_M.md
 #: the grid reference (finest shipped) and the second one drawn
 GRID_N, GRID_ALSO = 192, 128
 #: relative cost per particle-step (scheduling only)
@@ -158,7 +158,7 @@ def table_rows(results, grids):
 
 
 def headline(results, grids):
-    """``kh_growth``: M(1.5) / M_grid(1.5) at the largest n of the flow settings."""
+    """``kh_growth``: M(HEADLINE_T) / M_grid(HEADLINE_T), t = 1, at the largest n of the flow settings."""
     g = grids.get(GRID_N)
     main = [(p, r) for p, r in results if p["settings"] == SETTINGS_MAIN]
     n_max = max((p["n"] for p, _ in main), default=None)

@@ -123,6 +123,9 @@ def cases(quick: bool) -> list[dict]:
     for scheme in SCHEMES:
         nbs = (STRONG_NEIGHBOURS_QUICK if quick else STRONG_NEIGHBOURS) \
             if registered[scheme].adaptive_h else (None,)
+        if nbs != (None,) and default_neighbours_1d(scheme) not in nbs:
+            # the headline quotes each scheme at its own default (mfm: 4)
+            nbs = tuple(sorted(nbs + (int(default_neighbours_1d(scheme)),)))
         alphas = ALPHAS if scheme == "ydisph" else (None,)
         for alpha in alphas:
             for nb in nbs:

@@ -162,6 +162,29 @@ MUTANTS = [
            "dti = np.minimum(dti, self.cfl * h / np.where(an > 0, an, np.nan))",
            ("tests/test_timestep.py",),
            "acceleration time-step bound cfl h/|a| instead of cfl sqrt(h/|a|)"),
+    # --- the new physics of issues 7 and 9 adds its own mutants
+    Mutant("viscosity-density-of-the-scheme", "meshless/hydro/schemes.py",
+           'rho_av = sim._sums["ym"] if sim.av.density == "mass" else rho',
+           'rho_av = rho',
+           ("tests/test_shocks.py",),
+           "the viscosity's rho_ij back to the scheme's m/V (the strong-shock bug of issue 7)"),
+    Mutant("spsph-diffusion-sign", "meshless/hydro/volume_element.py",
+           "dyr = 2.0 * (y[i] - y[j]) / (y[i] + y[j])",
+           "dyr = 2.0 * (y[j] - y[i]) / (y[i] + y[j])",
+           ("tests/test_spsph.py",),
+           "spsph's pseudo-density diffusion runs uphill (anti-diffusion)"),
+    Mutant("mfm-flux-one-sided", "meshless/hydro/mfm.py",
+           """        else:
+            f[0] += fp0""",
+           """        else:
+            f[0] += 0.5 * fp0""",
+           ("tests/test_mfm.py",),
+           "mfm's face flux not antisymmetric (momentum no longer conserved)"),
+    Mutant("efg-scni-neighbour-side", "meshless/hydro/efg_cells.py",
+           "np.concatenate([wn, -wn]), (rows, cols)",
+           "np.concatenate([wn, -0.5 * wn]), (rows, cols)",
+           ("tests/test_efg_hydro.py",),
+           "efg's SCNI face integral not shared by the two cells of a face (sum_K b_IK != 0)"),
 ]
 
 

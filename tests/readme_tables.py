@@ -89,10 +89,33 @@ def check_below(measured: float, header_cell: str, row: str, col: str, factor: f
     return want
 
 
+#: the first column label of the headline table (``meshless report --readme``)
+HEADLINE_FIRST = "gradient consistency order"
+
+
+def headline_key() -> str:
+    """The exact header cell of the headline table's first column (its label carries the
+    study's wording and the "(better)" suffix)."""
+    for t in _tables():
+        if t["header"][0] == "method" and len(t["header"]) > 1 \
+                and t["header"][1].startswith(HEADLINE_FIRST):
+            return t["header"][1]
+    raise LookupError(f"README.md has no headline table (a column {HEADLINE_FIRST!r}...)")
+
+
+def headline_column(prefix: str) -> str:
+    """The headline header cell that starts with ``prefix`` ("E0 noise", "KH M(", ...)."""
+    cols = [c for c in next(iter(table(headline_key()).values())) if c.startswith(prefix)]
+    if len(cols) != 1:
+        raise LookupError(f"README.md headline has {len(cols)} columns starting {prefix!r}")
+    return cols[0]
+
+
 def numeric_cells() -> set:
-    """{(table header cell, row, column)} of every cell with a number in the results tables."""
+    """{(table header cell, row, column)} of every cell with a number in the results tables
+    (the headline table is keyed by :func:`headline_key`)."""
     out = set()
-    for key in RESULTS_TABLES:
+    for key in RESULTS_TABLES + (headline_key(),):
         for row, cols in table(key).items():
             for col, text in list(cols.items())[1:]:
                 if _NUM.search(text):

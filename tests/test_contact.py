@@ -13,7 +13,7 @@
   (ssph and disph at contrast 4 and on the square in the default run, the rest slow).
 """
 
-SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve")
+SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
 import csv
 import functools
 
@@ -87,7 +87,7 @@ def test_square_disph_vs_ssph():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", ["ssph-ac", "ydisph", "ve"])
+@pytest.mark.parametrize("scheme", ["ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"])
 def test_square_readme_numbers(scheme):
     """README square shape errors at t = 2 (measured ssph-ac 0.421, ydisph 0.044, ve 0.280)."""
     readme.check(square(scheme)[0], "Sod order", scheme, "square shape error, t = 2")

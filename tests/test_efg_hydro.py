@@ -258,6 +258,10 @@ def test_sod_1d_order_200_to_1600():
     print("Sod 1D L1(rho):", dict(zip(ns.tolist(), l1.tolist())), f"order {order:.3f}")
     assert order >= 0.9
     assert l1[2] == pytest.approx(1.47e-3, rel=0.1)
+    # the README's efg row of the Sod table is the shocks study's quick run of these sizes
+    import readme_tables as readme
+    readme.check(l1[2], "Sod order", "efg", "Sod L1(rho), n = 800")
+    readme.check(order, "Sod order", "efg", "Sod order", abs_tol=0.03)
     lumped, particle = sod_l1(400, mass="lumped")[0], sod_l1(400, mass="particle")[0]
     print(f"n=400: lumped {lumped:.3e}, particle {particle:.3e}")
     assert particle > 1.3 * l1[1] and lumped > 1.5 * l1[1]

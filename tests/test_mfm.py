@@ -300,6 +300,11 @@ def test_strong_shock_n400(ngb, l1):
     m = measure("strong_shock", "mfm", neighbours=ngb, n=400)
     assert m["rho_max"] < 1.5 * 6.0
     assert m["l1_rho"] == pytest.approx(l1, rel=0.1)
+    if ngb == SCHEMES["mfm"].default_neighbours[1]:
+        import readme_tables as readme
+        # the README headline's strong-shock column is mfm at its 1D default
+        readme.check(m["l1_rho"], readme.headline_key(), "mfm",
+                     readme.headline_column("strong-shock L1"))
 
 
 # ------------------------------------------------------------------ interface

@@ -39,14 +39,16 @@ def _covered():
     e2e = "tests/test_consistency_study.py::test_quick_study_end_to_end (slow)"
     add(CONS, ESTIMATORS, (CONS, "finest ratio", "order, growing neighbours"), e2e)
     add(CONS, ("fem-p1 (mesh, same DOF)", "fem-p2 (mesh, same DOF)"), (CONS, "finest ratio"), e2e)
-    add(SHOCK, SCHEMES, ("Sod L1(rho), n = 800", "Sod order"),
+    add(SHOCK, SCHEMES + ("spsph", "mfm"), ("Sod L1(rho), n = 800", "Sod order"),
         "tests/test_shocks.py::test_sod_readme_numbers (slow; ssph, disph L1 also test_sod_order)")
-    add(SHOCK, SCHEMES, ("blip, contrast 4", "blip, contrast 10"),
+    add(SHOCK, ("efg",), ("Sod L1(rho), n = 800", "Sod order"),
+        "tests/test_efg_hydro.py::test_sod_1d_order_200_to_1600 (slow)")
+    add(SHOCK, SCHEMES + ("spsph", "mfm", "efg"), ("blip, contrast 4", "blip, contrast 10"),
         "tests/test_contact.py::test_blip_readme_numbers (slow; ssph, disph at 4 also "
         "test_contact_blip_disph_vs_ssph_1d)")
     add(SHOCK, ("ssph", "disph"), ("square shape error, t = 2",),
         "tests/test_contact.py::test_square_disph_vs_ssph")
-    add(SHOCK, ("ssph-ac", "ydisph", "ve"), ("square shape error, t = 2",),
+    add(SHOCK, ("ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"), ("square shape error, t = 2",),
         "tests/test_contact.py::test_square_readme_numbers (slow)")
     add(WEAK, ("efg1", "efg2"), ("poisson-sine",),
         "tests/test_galerkin_core.py::test_poisson_sine_order{1,2}_converges")
@@ -71,6 +73,9 @@ def _covered():
         "tests/test_conditioning_study.py::test_irregular_set_gives_negative_volumes_for_the_cubic")
     add(COND, ("2D glass, H = 3 dx",), ("quintic", "wendland_c4"),
         "tests/test_conditioning_study.py::test_readme_table_2d (slow)")
+    from test_readme_headline import COLUMNS, headline_cells
+    for method, prefix, col in headline_cells():
+        c[(readme.headline_key(), method, col)] = "tests/test_readme_headline.py, via " + COLUMNS[prefix]
     return c
 
 
@@ -89,7 +94,7 @@ def test_every_results_number_is_asserted():
     stale = sorted(set(COVERED) - cells)
     assert not missing, f"README results cells without a test: {missing}"
     assert not stale, f"COVERED lists cells the README no longer has: {stale}"
-    assert len(cells) >= 100
+    assert len(cells) >= 150
 
 
 # ------------------------------------------------------------------ weak form (slow part)

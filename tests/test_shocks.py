@@ -132,7 +132,7 @@ def test_sod_order(scheme):
     readme.check(e[-1], "Sod order", scheme, "Sod L1(rho), n = 800")
 
 
-SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve")
+SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm")
 
 
 @pytest.mark.slow
@@ -271,4 +271,7 @@ def test_strong_shock_no_density_spike(scheme):
 @pytest.mark.parametrize("neighbours", [4, 5, 8, 10])
 @pytest.mark.parametrize("scheme", STRONG_SCHEMES)
 def test_strong_shock_no_density_spike_n400(scheme, neighbours):
-    _spike_check(scheme, 400, neighbours)
+    l1 = _spike_check(scheme, 400, neighbours)
+    if neighbours == 8:
+        # the README headline's strong-shock column is this run (the 1D default, 8 neighbours)
+        readme.check(l1, readme.headline_key(), scheme, readme.headline_column("strong-shock L1"))
