@@ -166,7 +166,7 @@ MUTANTS = [
     Mutant("viscosity-density-of-the-scheme", "meshless/hydro/schemes.py",
            'rho_av = sim._sums["ym"] if sim.av.density == "mass" else rho',
            'rho_av = rho',
-           ("tests/test_shocks.py",),
+           ("tests/test_shocks.py::test_strong_shock_no_density_spike",),
            "the viscosity's rho_ij back to the scheme's m/V (the strong-shock bug of issue 7)"),
     Mutant("spsph-diffusion-sign", "meshless/hydro/volume_element.py",
            "dyr = 2.0 * (y[i] - y[j]) / (y[i] + y[j])",
