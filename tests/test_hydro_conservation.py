@@ -48,13 +48,15 @@ def energy_error(sim, dt, steps):
     return dev / e0
 
 
+#: every scheme but efg, which needs a quasi-uniform node set (uniformly random points make its
+#: MLS matrix Phi singular at kappa = 2); its momentum and energy are tested on jittered lattices
+#: in tests/test_efg_hydro.py (test_momentum_every_evaluation_and_over_a_run, test_energy_*)
+RANDOM_SET_SCHEMES = sorted(s for s in SCHEMES if s != "efg")
+
+
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+@pytest.mark.parametrize("scheme", RANDOM_SET_SCHEMES)
 def test_conservation(scheme, dim):
-    if scheme == "efg":
-        pytest.skip("efg needs a quasi-uniform node set (uniformly random points make its MLS "
-                    "matrix Phi singular at kappa = 2); its conservation is tested on jittered "
-                    "lattices in tests/test_efg_hydro.py")
     dt = CASES[dim]["dt"]
     sim = make(scheme, dim)
     st = sim.state
