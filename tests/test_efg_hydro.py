@@ -347,3 +347,15 @@ def test_gresho_64_per_frame(frame, expected):
     l1 = gresho_l1(64, **FRAMES[frame])
     print(f"Gresho 64^2 t=1 efg frame {frame}: L1(v_phi) {l1:.4f}")
     assert l1 == pytest.approx(expected, rel=0.1)
+
+
+def test_singular_phi_in_the_ilu_is_a_clear_error():
+    """At 1e5 particles and SPH's 32 neighbours (benchmarks/bench_schemes.py) SuperLU's spilu
+    raised a bare RuntimeError "Factor is exactly singular"; it is a ValueError naming the fix."""
+    import scipy.sparse as sp
+    from meshless.hydro import efg_mass
+    phi = sp.csr_matrix(np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+    with pytest.raises(ValueError, match="kappa about 2"):
+        efg_mass.ilu(phi)
+    with pytest.raises(ValueError, match="kappa about 2"):
+        efg_mass.MassSolver(phi, np.ones(3), method="lu")

@@ -68,8 +68,21 @@ ILU_DROP, ILU_FILL = 1e-6, 10.0
 
 
 def ilu(phi, drop_tol=ILU_DROP, fill_factor=ILU_FILL):
-    """Incomplete LU of Phi (``scipy.sparse.linalg.spilu``), the cg-ilu preconditioner."""
-    return spla.spilu(sp.csc_matrix(phi), drop_tol=drop_tol, fill_factor=fill_factor)
+    """Incomplete LU of Phi (``scipy.sparse.linalg.spilu``), the cg-ilu preconditioner.
+
+    Raises
+    ------
+    ValueError
+        When the factorisation finds Phi (numerically) singular: the MLS support does not suit
+        the particle set (the message names the fix instead of SuperLU's "Factor is exactly
+        singular").
+    """
+    try:
+        return spla.spilu(sp.csc_matrix(phi), drop_tol=drop_tol, fill_factor=fill_factor)
+    except RuntimeError as exc:
+        raise ValueError(f"efg mass='cg-ilu': the incomplete LU finds Phi singular ({exc}); the "
+                         "MLS support is too wide or too narrow for this particle set: use kappa "
+                         "about 2 (the default neighbour number of efg, not the SPH one)") from None
 
 
 def _lanczos_cond(alphas, betas):
