@@ -6,13 +6,12 @@
 * the study's quick mode end to end on a reduced case list: the kh_M table's columns and rows,
   the grid rows, headline.json's keys, the figures.
 
-Resolution: 48 x 48 particles (the study's quick size), not the issue's 128 x 128: one scheme at
-128^2 to t = 1.5 costs 2-5 CPU minutes (16384 particles, ~2000 steps), ydisph 15; at 48^2 to
-t = 1 it costs 5-10 s (ydisph 30 s). The 128^2 numbers come from ``meshless study kh --full``
-(docs/studies-2d.md). The runs are the study's own ``run_case`` (``flow`` settings, a sample
-every 0.05), so the pinned numbers are the quick study's table at t = 1. Measured once at 128^2
-(not tested): disph 1.141 x grid at t = 1, ssph 1.091 x grid: the gap between them closes with
-resolution.
+Resolutions: 48 x 48 particles (the study's quick size) in the default run and for every scheme
+(slow); the issue's 128 x 128 for ssph and disph in the slow run (~80 CPU s each to t = 1) and
+for every other scheme in the ``full`` tier (2-10 CPU minutes each; ydisph the longest).
+Measured at 128^2 (docs/studies-2d.md): M(1) / grid from 1.03 (mfm) to 1.14 (disph, spsph),
+ssph 1.09, efg 0.31 (it fails at t = 1.085); the gap between ssph and disph closes with
+resolution (26% at 48^2, 4% at 128^2).
 """
 import functools
 import json
@@ -105,3 +104,43 @@ def test_kh_study_quick_end_to_end(tmp_path, monkeypatch):
     assert all(0.1 < v < 10 for v in head["kh_growth"]["values"].values())
     for f in ("kh_M.png", "kh_maps_n16.png", "cost.md", "kh_M.csv"):
         assert (out / f).is_file()
+
+
+#: measured M(t = 1) at 128^2, flow settings (run_case at n = 128 to t = 1.5; docs/studies-2d.md)
+MEASURED_M1_128 = {"ssph": 0.05147, "ssph-ac": 0.0501, "disph": 0.05382, "ydisph": 0.05361,
+                   "ve": 0.05353, "spsph": 0.05382, "mfm": 0.04859, "efg": 0.01466}
+
+
+def _m_at(r, t):
+    (m,) = [m for tt, m in zip(r["t"], r["M"]) if abs(tt - t) < 1e-9]
+    return m
+
+
+@pytest.mark.slow
+def test_kh_128_disph_near_grid_ssph_lower():
+    """The issue's resolution: disph within 20% of the grid at t = 1, ssph measurably lower
+    (4.4% below disph, measured; 26% at 48^2)."""
+    g = grid_M(1.0)
+    s, d = kh_case("ssph", n=128), kh_case("disph", n=128)
+    assert s["status"] == d["status"] == "ok"
+    Ms, Md = _m_at(s, 1.0), _m_at(d, 1.0)
+    print(f"KH 128^2 t=1: M ssph {Ms:.5f} ({Ms / g:.3f} x grid), disph {Md:.5f} ({Md / g:.3f})")
+    assert abs(Md / g - 1.0) < 0.2
+    assert Ms < 0.98 * Md
+    assert Ms == pytest.approx(MEASURED_M1_128["ssph"], rel=0.1)
+    assert Md == pytest.approx(MEASURED_M1_128["disph"], rel=0.1)
+
+
+@pytest.mark.full
+@pytest.mark.parametrize("scheme", sorted(set(MEASURED_M1_128) - {"ssph", "disph"}))
+def test_kh_128_every_scheme_pinned(scheme):
+    r = kh_case(scheme, n=128)
+    g = grid_M(1.0)
+    M1 = _m_at(r, 1.0)
+    print(f"KH 128^2 {scheme}: status {r['status']}, M(1) {M1:.5f}, ratio {M1 / g:.3f}")
+    assert r["status"] == "ok"                     # efg breaks down later, at t = 1.085
+    assert M1 == pytest.approx(MEASURED_M1_128[scheme], rel=0.1)
+    if scheme != "efg":                            # every particle scheme within 20% at 128^2
+        assert abs(M1 / g - 1.0) < 0.2
+    else:
+        assert M1 / g < 0.5
