@@ -150,6 +150,14 @@ def _load_file(path):
     return _LOADED[key]
 
 
+def load_helper(study_file, name):
+    """Import the helper module ``name`` (e.g. ``"_flows"``) that sits beside ``study_file``.
+
+    The studies are imported by path, so their shared helpers are too; a helper is loaded once
+    per process (as ``meshless_study_<name>``)."""
+    return _load_file(pathlib.Path(study_file).resolve().with_name(f"{name}.py"))
+
+
 def load_study(name_or_path, directory=None):
     """Import a study given its name (``"consistency"``), a path to its file, or a module.
 

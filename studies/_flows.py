@@ -1,4 +1,5 @@
-"""Helpers shared by the 2D flow studies (kh, noise, hydrostatic, acoustic); not a study itself
+"""Helpers shared by the hydro studies (kh, noise, hydrostatic, acoustic; shocks and contact use
+:data:`ORDER`, :func:`schemes` and :func:`warm_up`); not a study itself
 (``meshless study --list`` skips files starting with ``_``).
 
 * :data:`ORDER`, :func:`schemes`: every registered scheme, in table order (new ones join by name);
@@ -6,7 +7,8 @@
 * :func:`run_series`: a run through a list of sample times that survives a breakdown (the
   samples before it are kept, the failure recorded) and tells "unsupported" (the scheme refuses
   the problem at set-up) from "failed" (it broke down while running);
-* :func:`status_text`: the one-line status of a case for the tables.
+* :func:`status_text`: the one-line status of a case for the tables;
+* :func:`warm_up`: compile a scheme once per worker before a case is timed.
 
 Settings (docs/studies-2d.md, "Settings"):
 
@@ -24,8 +26,8 @@ Settings (docs/studies-2d.md, "Settings"):
     the viscosity off (``av=False``) for every scheme that uses one, defaults otherwise (the
     linear acoustics of the acoustic study).
 
-Load from a study file with ``_flows = _load_flows()`` (the studies are imported by path, so
-this sibling is too).
+Load from a study file with ``_flows = meshless.study.load_helper(__file__, "_flows")`` (the
+studies are imported by path, so this sibling is too).
 """
 from __future__ import annotations
 
@@ -49,6 +51,27 @@ def schemes():
     """Every registered scheme: ORDER first, then the others alphabetically."""
     from meshless.hydro import SCHEMES as registered
     return tuple([s for s in ORDER if s in registered] + sorted(set(registered) - set(ORDER)))
+
+
+_WARM = set()
+
+
+def warm_up(scheme, dim):
+    """Run ``scheme`` for two steps on a tiny ``dim``-D problem once per process, so the CPU
+    times of the cases (cost tables) exclude numba compilation and cache loading."""
+    if (scheme, dim) in _WARM:
+        return
+    import warnings
+
+    from meshless import hydro, problems
+    prob = problems.get("contact", dim=dim, n={1: 32, 2: 12, 3: 6}[dim])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            hydro.run(prob, scheme=scheme, t_end=1.0, max_steps=2, progress=False)
+        except ValueError:
+            pass
+    _WARM.add((scheme, dim))
 
 
 def run_options(scheme, settings):

@@ -4,7 +4,7 @@ The talk's first claim made measurable: standard SPH (``ssph``) has a pressure b
 discontinuity in pressure equilibrium and rounds off the Saitoh & Makino (2013) square; DISPH and
 its generalisations do not; artificial conductivity (``ssph-ac``) smears the contact instead.
 Cases: the 1D moving contact at density contrast 4 and 10, and the 2D square (static and moving
-with Hopkins' bulk velocity), for ``ssph``, ``ssph-ac``, ``disph``, ``ydisph`` and ``ve``.
+with Hopkins' bulk velocity), for every registered scheme.
 Tables: ``blip.csv`` (scheme, contrast, blip, width), ``square.csv`` (scheme, t, shape_error;
 static square) and ``square_moving.csv`` (same columns, moving square). Figures: p/p0 at the
 contacts, density and pressure maps of the square side by side at the final time, shape error
@@ -16,40 +16,15 @@ import time
 
 import numpy as np
 
+from meshless.study import load_helper
+
 DESCRIPTION = "pressure blip at a 1D/2D contact and the 2D square test for every scheme"
 VERSION = 2
 
-#: every scheme of the engine, in table order (new schemes join by name)
-ORDER = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
-
-
-
-_WARM = set()
-
-
-def warm_up(scheme, dim):
-    """Run ``scheme`` for two steps on a tiny ``dim``-D problem once per process, so the CPU
-    times of the cases (cost tables) exclude numba compilation and cache loading."""
-    if (scheme, dim) in _WARM:
-        return
-    import warnings
-
-    from meshless import hydro, problems
-    prob = problems.get("contact", dim=dim, n={1: 32, 2: 12, 3: 6}[dim])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            hydro.run(prob, scheme=scheme, t_end=1.0, max_steps=2, progress=False)
-        except ValueError:
-            pass
-    _WARM.add((scheme, dim))
-
-def _schemes():
-    from meshless.hydro import SCHEMES as registered
-    return tuple([s for s in ORDER if s in registered] + sorted(set(registered) - set(ORDER)))
-
-
-SCHEMES = _schemes()
+_flows = load_helper(__file__, "_flows")
+#: every scheme of the engine, in table order (new schemes join by name; studies/_flows.py)
+SCHEMES = _flows.schemes()
+warm_up = _flows.warm_up
 CONTRASTS = (4, 10)
 
 

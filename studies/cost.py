@@ -30,6 +30,8 @@ import time
 
 import numpy as np
 
+from meshless.study import load_helper
+
 DESCRIPTION = ("cost of every scheme: time per step vs N (2D), the efg breakdown and mass-solve "
                "iterations, work-precision for Sod and the square")
 VERSION = 1
@@ -41,15 +43,14 @@ PHASES = ("shape", "cells", "operator", "precond", "solve", "force", "integrate"
 PHASE_LABELS = {"shape": "neighbours + shape functions", "cells": "cells", "operator": "operator B",
                 "precond": "factorisation / ILU", "solve": "mass solves", "force": "forces",
                 "integrate": "integrator"}
-ORDER = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
 SIZES_QUICK, SIZES_FULL = (1000, 10000), (1000, 10000, 100000, 1000000)
 SOD_QUICK, SOD_FULL = (100, 200), (100, 200, 400, 800, 1600)
 SQUARE_QUICK, SQUARE_FULL = (16, 24), (16, 24, 32, 48)
 
 
-def schemes():
-    from meshless.hydro import SCHEMES
-    return tuple([s for s in ORDER if s in SCHEMES] + sorted(set(SCHEMES) - set(ORDER)))
+_flows = load_helper(__file__, "_flows")
+#: every registered scheme in table order (studies/_flows.py)
+schemes = _flows.schemes
 
 
 def _configs():
@@ -209,19 +210,25 @@ def report(results, out, quick):
 
     brk = [(p, r) for p, r in step if "breakdown" in r]
     if brk:
+        # shares of the step on a linear axis (stacked bars on a log axis would inflate the
+        # bottom phase); the step time itself is written above each bar
         fig, ax = plt.subplots(figsize=(9, 5))
         labels = [f"{p['frame']}\nN={r['N']}" for p, r in brk]
+        totals = np.array([sum(r["breakdown"][ph] for ph in PHASES) for _, r in brk])
         bottom = np.zeros(len(brk))
         for ph in PHASES:
-            vals = np.array([r["breakdown"][ph] for _, r in brk])
+            vals = np.array([r["breakdown"][ph] for _, r in brk]) / totals
             ax.bar(range(len(brk)), vals, bottom=bottom, label=PHASE_LABELS[ph])
             bottom += vals
+        for k, (_, r) in enumerate(brk):
+            ax.text(k, 1.01, f"{1e3 * r['breakdown']['step']:.3g} ms", ha="center", va="bottom",
+                    fontsize=7)
         ax.set_xticks(range(len(brk)))
         ax.set_xticklabels(labels, fontsize=7)
-        ax.set_yscale("log")
-        ax.set_ylabel("seconds per step")
-        ax.set_title("efg step, cg-ilu: where the time goes")
-        ax.legend(fontsize=7)
+        ax.set_ylim(0, 1.08)
+        ax.set_ylabel("share of the timed phases (compilation excluded)")
+        ax.set_title("efg step, cg-ilu: where the time goes (step time above each bar)")
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
         fig.tight_layout()
         fig.savefig(out / "efg_breakdown.png", dpi=110)
         plt.close(fig)

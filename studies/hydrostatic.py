@@ -38,26 +38,14 @@ import pathlib
 
 import numpy as np
 
+from meshless.study import load_helper
+
 DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gravity: spurious "
                "v_rms/c_s of every scheme")
 VERSION = 1
 
 
-def _load_flows():
-    """The shared helpers ``studies/_flows.py`` (imported by path, like the study itself)."""
-    import importlib.util
-    import sys
-    name = "meshless_study__flows"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            name, pathlib.Path(__file__).resolve().with_name("_flows.py"))
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-_flows = _load_flows()
+_flows = load_helper(__file__, "_flows")
 SCHEMES = _flows.schemes()
 SETTINGS_MAIN, SETTINGS_EXTRA = "flow", "default"
 N_QUICK, N_FULL = 32, 64
@@ -109,23 +97,31 @@ def _speed_map(prob, state, c):
             "mach": sp[mv].astype(np.float32)}
 
 
+def _series(prob, params, metric, keys):
+    """Run ``params["scheme"]`` on ``prob`` through the sample times, measuring
+    ``prob.metrics[metric]``; returns the run and the case record's common fields."""
+    times = _flows.sample_times(params["t_end"], DT_SAMPLE)
+
+    def measure(state, t):
+        return prob.metrics[metric](prob, state, t)
+
+    opts = _flows.run_options(params["scheme"], params["settings"])
+    r = _flows.run_series(prob, params["scheme"], times, measure, keep=[params["t_end"]], **opts)
+    out = {"t": r["t"], **{k: [m.get(k) for m in r["metrics"]] for k in keys},
+           "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
+           "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
+           "options": opts}
+    return r, out
+
+
 def run_air_water(params):
     from meshless import problems
     prob = problems.get("hydrostatic", dim=2, n=params["n"], ratio=params["ratio"],
                         t_end=params["t_end"])
-    times = _flows.sample_times(params["t_end"], DT_SAMPLE)
-
-    def measure(state, t):
-        return prob.metrics["column"](prob, state, t)
-
-    opts = _flows.run_options(params["scheme"], params["settings"])
-    r = _flows.run_series(prob, params["scheme"], times, measure, keep=[params["t_end"]], **opts)
-    keys = ("mach_rms", "mach_rms_lower", "mach_rms_upper", "interface_displacement_dx",
-            "l1_p_rel", "p_err_interface")
-    out = {"t": r["t"], **{k: [m.get(k) for m in r["metrics"]] for k in keys},
-           "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
-           "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
-           "options": opts, "c_lower": prob.params["c_lower"], "c_upper": prob.params["c_upper"]}
+    r, out = _series(prob, params, "column",
+                     ("mach_rms", "mach_rms_lower", "mach_rms_upper", "interface_displacement_dx",
+                      "l1_p_rel", "p_err_interface"))
+    out.update(c_lower=prob.params["c_lower"], c_upper=prob.params["c_upper"])
     st = r["states"].get(float(params["t_end"]))
     if st is not None:
         y0 = prob.x[:, -1]
@@ -139,18 +135,10 @@ def run_free_surface(params):
     from meshless import problems
     prob = problems.get("free_surface", dim=2, n=params["n"], eos=params["eos"],
                         t_end=params["t_end"])
-    times = _flows.sample_times(params["t_end"], DT_SAMPLE)
-
-    def measure(state, t):
-        return prob.metrics["surface"](prob, state, t)
-
-    opts = _flows.run_options(params["scheme"], params["settings"])
-    r = _flows.run_series(prob, params["scheme"], times, measure, keep=[params["t_end"]], **opts)
-    keys = ("mach_max", "mach_rms", "surface_displacement_dx", "surface_mean", "l1_p_surface")
-    out = {"t": r["t"], **{k: [m.get(k) for m in r["metrics"]] for k in keys},
-           "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
-           "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
-           "options": opts, "dx": prob.params["dx"], "depth": prob.params["depth"]}
+    r, out = _series(prob, params, "surface",
+                     ("mach_max", "mach_rms", "surface_displacement_dx", "surface_mean",
+                      "l1_p_surface"))
+    out.update(dx=prob.params["dx"], depth=prob.params["depth"])
     st = r["states"].get(float(params["t_end"]))
     if st is not None:
         out["map"] = _speed_map(prob, st, prob.params["c0"])

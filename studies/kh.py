@@ -30,25 +30,13 @@ import pathlib
 
 import numpy as np
 
+from meshless.study import load_helper
+
 DESCRIPTION = "McNally KH: M(t) of every scheme vs the pyro grid, density maps, growth ratio"
 VERSION = 1
 
 
-def _load_flows():
-    """The shared helpers ``studies/_flows.py`` (imported by path, like the study itself)."""
-    import importlib.util
-    import sys
-    name = "meshless_study__flows"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            name, pathlib.Path(__file__).resolve().with_name("_flows.py"))
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-_flows = _load_flows()
+_flows = load_helper(__file__, "_flows")
 run_options, run_series, status_text = _flows.run_options, _flows.run_series, _flows.status_text
 SCHEMES = _flows.schemes()
 SIZES_QUICK, T_QUICK = (48,), 1.5

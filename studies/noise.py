@@ -43,26 +43,14 @@ import pathlib
 
 import numpy as np
 
+from meshless.study import load_helper
+
 DESCRIPTION = ("Gresho convergence and E0 noise, Keplerian-disc shear noise and break-up time, "
                "for every scheme")
 VERSION = 1
 
 
-def _load_flows():
-    """The shared helpers ``studies/_flows.py`` (imported by path, like the study itself)."""
-    import importlib.util
-    import sys
-    name = "meshless_study__flows"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            name, pathlib.Path(__file__).resolve().with_name("_flows.py"))
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-_flows = _load_flows()
+_flows = load_helper(__file__, "_flows")
 SCHEMES = _flows.schemes()
 SETTINGS_MAIN, SETTINGS_EXTRA = "flow", "default"
 GRESHO_QUICK, GRESHO_FULL = (16, 24, 32), (32, 64, 128)

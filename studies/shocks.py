@@ -14,40 +14,15 @@ import time
 
 import numpy as np
 
+from meshless.study import load_helper
+
 DESCRIPTION = "Sod and Toro-3 shock tubes: L1 error vs N for every scheme, orders, profiles, strong-shock alpha table"
 VERSION = 2
 
-#: every scheme of the engine, in the order of the tables (new schemes join by name)
-ORDER = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
-
-
-
-_WARM = set()
-
-
-def warm_up(scheme, dim):
-    """Run ``scheme`` for two steps on a tiny ``dim``-D problem once per process, so the CPU
-    times of the cases (cost tables) exclude numba compilation and cache loading."""
-    if (scheme, dim) in _WARM:
-        return
-    import warnings
-
-    from meshless import hydro, problems
-    prob = problems.get("contact", dim=dim, n={1: 32, 2: 12, 3: 6}[dim])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            hydro.run(prob, scheme=scheme, t_end=1.0, max_steps=2, progress=False)
-        except ValueError:
-            pass
-    _WARM.add((scheme, dim))
-
-def _schemes():
-    from meshless.hydro import SCHEMES as registered
-    return tuple([s for s in ORDER if s in registered] + sorted(set(registered) - set(ORDER)))
-
-
-SCHEMES = _schemes()
+_flows = load_helper(__file__, "_flows")
+#: every scheme of the engine, in table order (new schemes join by name; studies/_flows.py)
+SCHEMES = _flows.schemes()
+warm_up = _flows.warm_up
 #: the strong-shock table: Toro test 3 at n = 400, every scheme at these neighbour numbers, and
 #: ydisph's y = p^alpha for these alpha (talk: "somewhat better treatment for strong shocks")
 STRONG_N = 400
