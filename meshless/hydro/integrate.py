@@ -24,6 +24,7 @@ import numpy as np
 
 from meshless import kernels as _kernels
 from meshless.hydro import schemes as _schemes
+from meshless.hydro import steploop as _steploop
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.pairlist import VerletList
 from meshless.hydro.state import State
@@ -163,10 +164,15 @@ class Simulation:
     skin : float, relative Verlet-list margin (default ``DEFAULT_SKIN[dim]``)
     h_from : "number" (Zt = 1) or "mass" (Zt = m): the sum that defines H_i
     state : State, optional (restart: skip the initial evaluation setup)
+    engine : "auto" (default), "compiled" or "python": who advances the step.  "auto" takes the
+        compiled step loop (:mod:`meshless.hydro.steploop`, bitwise the same trajectory,
+        several times cheaper on small runs) wherever it applies (plain-weight schemes ssph,
+        ssph-ac, disph with an ideal gas and no external acceleration) and the Python step
+        otherwise; "compiled" raises where it does not apply; "python" always steps in Python.
     """
 
     def __init__(self, problem, scheme="ssph", kernel=None, neighbours=None, cfl=0.3, av=None,
-                 skin=None, h_from="number", state=None, **scheme_params):
+                 skin=None, h_from="number", state=None, engine="auto", **scheme_params):
         self.problem = problem
         self.scheme = _schemes.make(scheme, **scheme_params)
         if state is None:
@@ -230,6 +236,12 @@ class Simulation:
             self.state = state
             self.Zt = np.ones(state.n) if h_from == "number" else state.m
             self.scheme.setup(self)
+        if engine not in ("auto", "compiled", "python"):
+            raise ValueError(f"engine={engine!r}: choose 'auto', 'compiled' or 'python'")
+        self.engine = engine
+        self.fast = None
+        if engine == "compiled" or (engine == "auto" and _steploop.unsupported(self) is None):
+            self.fast = _steploop.CompiledStep(self)
 
     # ---------------------------------------------------------------- helpers for schemes
     def _Zt_arg(self):
@@ -384,7 +396,14 @@ class Simulation:
 
     # --------------------------------------------------------------------------- step
     def step(self, dt):
-        """One step of size dt: the scheme's own integrator, else KDK leapfrog (module docstring)."""
+        """One step of size dt: the scheme's own integrator, else KDK leapfrog (module docstring),
+        compiled (:mod:`meshless.hydro.steploop`) where it applies."""
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt={dt!r} is not a positive, finite time step")
+        if self.fast is not None:
+            with threads_for(self.state.n):
+                self.fast.advance(1, dt=dt)
+            return {}
         own = self.scheme.step(self, dt)
         if own is not None:
             self.t += dt

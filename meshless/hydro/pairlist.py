@@ -11,10 +11,102 @@ the solution never depends on when the list was built (needed for bitwise restar
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from meshless import kernels as _kernels
 from meshless import neighbors
 from meshless.hydro.volume_element import _box_arrays, _displacement2, _solve_h
+
+
+@njit(cache=True)
+def _symmetric_pairs_1d(x, Hs, L, periodic):
+    """The symmetric list (row i: every j with r_ij < max(Hs_i, Hs_j), self included) in 1D.
+
+    Sort by position; row i's own part {j : r_ij < Hs_i} is a scan to either side of i in
+    the sorted order (across the seam of a periodic axis, Hs < L/2), and i also enters the
+    row of each such j with r_ij >= Hs_j.  O(N log N + pairs), whatever the spread of Hs
+    (the cell search scans cells of the largest Hs everywhere: at Sod's contact, where H
+    jumps 2x, that is ~10x the candidates).  Rows are sorted by j, so a row never depends on
+    the positions it was built at beyond its membership.
+    """
+    n = x.shape[0]
+    o = np.argsort(x, kind="mergesort")
+    xs = x[o]
+    # pass 1: the own part of every row, as (sorted) offsets -k .. +k
+    left = np.zeros(n, dtype=np.int64)      # how many sorted neighbours to the left / right
+    right = np.zeros(n, dtype=np.int64)
+    for a in range(n):
+        h = Hs[o[a]]
+        k = 1
+        while k < n:
+            b = a + k
+            shift = 0.0
+            if b >= n:
+                if not periodic:
+                    break
+                b -= n
+                shift = L
+            if xs[b] + shift - xs[a] >= h:
+                break
+            k += 1
+        right[a] = k - 1
+        k = 1
+        while k < n - right[a]:
+            b = a - k
+            shift = 0.0
+            if b < 0:
+                if not periodic:
+                    break
+                b += n
+                shift = L
+            if xs[a] - (xs[b] - shift) >= h:
+                break
+            k += 1
+        left[a] = k - 1
+    # pass 2: counts of the symmetric rows
+    cnt = np.empty(n, dtype=np.int64)
+    for a in range(n):
+        cnt[o[a]] = left[a] + right[a] + 1
+    for a in range(n):
+        i = o[a]
+        for k in range(-left[a], right[a] + 1):
+            if k == 0:
+                continue
+            b = (a + k) % n
+            j = o[b]
+            d = abs(xs[b] - xs[a])
+            if periodic and d > 0.5 * L:
+                d = L - d
+            if d >= Hs[j]:
+                cnt[j] += 1
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        indptr[i + 1] = indptr[i] + cnt[i]
+    indices = np.empty(indptr[n], dtype=np.int32)
+    fill = indptr[:-1].copy()
+    for a in range(n):
+        i = o[a]
+        for k in range(-left[a], right[a] + 1):
+            b = (a + k) % n
+            j = o[b]
+            indices[fill[i]] = j
+            fill[i] += 1
+            if k != 0:
+                d = abs(xs[b] - xs[a])
+                if periodic and d > 0.5 * L:
+                    d = L - d
+                if d >= Hs[j]:
+                    indices[fill[j]] = i
+                    fill[j] += 1
+    for i in range(n):              # insertion sort: rows are short and nearly sorted
+        for q in range(indptr[i] + 1, indptr[i + 1]):
+            j = indices[q]
+            r = q - 1
+            while r >= indptr[i] and indices[r] > j:
+                indices[r + 1] = indices[r]
+                r -= 1
+            indices[r + 1] = j
+    return indptr, indices
 
 
 class VerletList:
@@ -61,9 +153,13 @@ class VerletList:
     # -------------------------------------------------------------------------- building
     def build(self, x, H):
         Hs = np.minimum((1.0 + self.skin) * np.asarray(H, float), self.Hcap)
-        pl = neighbors.pairs(x, Hs, box=self.box, mode="symmetric", geometry=False)
-        self.indptr = pl.indptr
-        self.indices = pl.indices.astype(np.int32) if pl.indices.size < 2**31 else pl.indices
+        if self.dim == 1 and x.shape[0] < 2**31:
+            self.indptr, self.indices = _symmetric_pairs_1d(
+                np.ascontiguousarray(x[:, 0]), Hs, float(self.L[0]), bool(self.per[0]))
+        else:
+            pl = neighbors.pairs(x, Hs, box=self.box, mode="symmetric", geometry=False)
+            self.indptr = pl.indptr
+            self.indices = pl.indices.astype(np.int32) if pl.indices.size < 2**31 else pl.indices
         self.x0 = np.array(x)
         self.Hs = Hs
         self.builds += 1
@@ -85,6 +181,15 @@ class VerletList:
         return False
 
     # ------------------------------------------------------------------------- adaptive H
+    def rebuild_radii(self, status, hmax, Hout):
+        """Supports to rebuild around after a solve whose iterates (largest ``hmax``, last
+        ``Hout``) left the trusted radius (``status`` 1): every iterate tried, and half as much
+        again where they left the old search radius itself (H is growing fast there; a
+        particle that only ran out of margin because particles moved gets the usual skin, so
+        a rebuild does not inflate the whole list)."""
+        grow = (status == 1) & (hmax > self.Hs)
+        return np.where(grow, 1.5 * hmax, np.maximum(hmax, Hout))
+
     def solve_H(self, x, H0, n_ngb, kid, Zt=None, tol=1e-10, maxit=60, max_rebuilds=30):
         """H_i with V_d H_i^d sum_j Zt_j W(r_ij, H_i) = n_ngb Zt_i.
 
@@ -126,7 +231,7 @@ class VerletList:
                 raise ValueError(f"particle {i} needs H larger than half the periodic box "
                                  f"({self.Hcap:.4g}) for {n_ngb} neighbours: use fewer neighbours "
                                  "or more particles")
-            self.build(x, np.where(bad, 1.5 * hmax, np.maximum(hmax, Hout)))
+            self.build(x, self.rebuild_radii(status, hmax, Hout))
         i = int(np.flatnonzero(status == 1)[0])
         raise ValueError(f"could not bracket H for particle {i} after {max_rebuilds} pair-list "
                          f"rebuilds (x={x[i].tolist()}, H={Hout[i]!r}); is it isolated?")

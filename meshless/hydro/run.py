@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from meshless import io as _io
-from meshless.hydro.integrate import Simulation
+from meshless.hydro.integrate import Simulation, threads_for
 from meshless.hydro.state import PUBLIC, State
 
 __all__ = ["run", "run_cli", "Result"]
@@ -62,6 +62,48 @@ def _snapshot_dict(sim) -> dict:
     st = sim.output_state()
     keys = PUBLIC + ("H", "Z", "y", "V", "alpha_visc")
     return {k: np.array(getattr(st, k)) for k in keys}
+
+
+def _log_step(log, t, dt, ek, eth, momentum, info, builds):
+    """Append one step to the run log (columns of :data:`_LOG_KEYS`, then any other scalar
+    diagnostic the scheme reports, e.g. efg's solves, cond, phase times, NaN where absent)."""
+    log["t"].append(float(t))
+    log["dt"].append(float(dt))
+    log["energy"].append(float(ek + eth))
+    log["kinetic"].append(float(ek))
+    log["thermal"].append(float(eth))
+    log["momentum"].append(np.array(momentum))
+    log["iterations"].append(int(info.get("iterations", 0)))
+    log["residual"].append(float(info.get("residual", 0.0)))
+    log["constraint"].append(float(info.get("constraint", np.nan)))
+    log["rebuilds"].append(builds)
+    for k, val in info.items():
+        if k in _LOG_KEYS or not np.isscalar(val) or isinstance(val, (str, bytes)):
+            continue
+        col = log.setdefault(k, [np.nan] * (len(log["t"]) - 1))
+        col.append(float(val))
+    for k, col in log.items():
+        if len(col) < len(log["t"]):
+            col.append(np.nan)
+
+
+class _Chunk:
+    """Steps per call of the compiled loop: about ``seconds`` of wall time each (progress and
+    wall-clock checkpoints happen between calls), at most ``cap``."""
+
+    def __init__(self, seconds=0.2, cap=4096):
+        self.seconds, self.cap = seconds, cap
+        self.per_step = None
+
+    def size(self, left=None, checkpoint_every=None):
+        budget = self.seconds if checkpoint_every is None else min(self.seconds, checkpoint_every)
+        k = 8 if self.per_step is None else int(budget / max(self.per_step, 1e-9))
+        k = max(1, min(k, self.cap))
+        return k if left is None else max(1, min(k, left))
+
+    def record(self, steps, seconds):
+        if steps:
+            self.per_step = seconds / steps
 
 
 class _Progress:
@@ -284,6 +326,7 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
     label = f"{getattr(problem, 'name', 'run')}/{sim.scheme.name}"
     prog = _Progress(progress, label)
     prog.steps0 = sim.steps
+    chunk = _Chunk()
     last_ckpt = time.time()
     eps = 1e-12 * t_end
     # snapshots at t = 0 (or already passed times on a fresh run)
@@ -318,34 +361,29 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
                                  "that particle's initial velocity and energy, or pass a larger "
                                  "step_budget (None: no limit)")
             target = snap_times[snap_done] if snap_done < len(snap_times) else t_end
-            land = sim.t + step_dt >= target - eps
-            if land:
-                step_dt = target - sim.t
-            info = sim.step(step_dt)
-            if land:
-                sim.t = target
-            st = sim.state
-            ek, eth = st.kinetic_energy(), st.thermal_energy()
-            log["t"].append(sim.t)
-            log["dt"].append(step_dt)
-            log["energy"].append(ek + eth)
-            log["kinetic"].append(ek)
-            log["thermal"].append(eth)
-            log["momentum"].append(st.momentum())
-            log["iterations"].append(int(info.get("iterations", 0)))
-            log["residual"].append(float(info.get("residual", 0.0)))
-            log["constraint"].append(float(info.get("constraint", np.nan)))
-            log["rebuilds"].append(sim.pairs.builds)
-            # any other scalar diagnostic the scheme reports (e.g. efg's solves, cond, phase
-            # times) gets its own column, NaN on steps that did not report it
-            for k, val in info.items():
-                if k in _LOG_KEYS or not np.isscalar(val) or isinstance(val, (str, bytes)):
-                    continue
-                col = log.setdefault(k, [np.nan] * (len(log["t"]) - 1))
-                col.append(float(val))
-            for k, col in log.items():
-                if len(col) < len(log["t"]):
-                    col.append(np.nan)
+            if sim.fast is not None:
+                # the compiled loop: many steps per call, back here to land on target, to
+                # rebuild, for a failed check (raised above next time) and for progress
+                k = chunk.size(None if max_steps is None else max_steps - sim.steps,
+                               checkpoint_every if checkpoint is not None else None)
+                t_call = time.perf_counter()
+                with threads_for(sim.state.n):
+                    rec = sim.fast.advance(k, target=target, dt=dt, eps=eps, t_end=t_end,
+                                           budget=step_budget if dt is None else None)
+                chunk.record(rec["t"].size, time.perf_counter() - t_call)
+                for j in range(rec["t"].size):
+                    _log_step(log, rec["t"][j], rec["dt"][j], rec["kinetic"][j],
+                              rec["thermal"][j], rec["momentum"][j], {}, int(rec["rebuilds"][j]))
+            else:
+                land = sim.t + step_dt >= target - eps
+                if land:
+                    step_dt = target - sim.t
+                info = sim.step(step_dt)
+                if land:
+                    sim.t = target
+                st = sim.state
+                _log_step(log, sim.t, step_dt, st.kinetic_energy(), st.thermal_energy(),
+                          st.momentum(), info, sim.pairs.builds)
             while snap_done < len(snap_times) and snap_times[snap_done] <= sim.t + eps:
                 snaps.append((sim.t, _snapshot_dict(sim)))
                 snap_done += 1

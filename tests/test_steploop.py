@@ -1,0 +1,160 @@
+"""The compiled step loop (meshless.hydro.steploop) is the Python step, bitwise, and fails alike.
+
+Also the pair-list pieces it leans on: the 1D symmetric builder (same rows as the cell search)
+and the rebuild radii (a rebuild must not inflate the list).
+"""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as hs
+
+from meshless import hydro, neighbors, problems
+from meshless.geometry import Box
+from meshless.hydro.integrate import Simulation
+from meshless.hydro.pairlist import _symmetric_pairs_1d
+
+FIELDS = ("x", "v", "u", "H", "rho", "p", "c", "Z", "y", "V", "alpha_visc", "a", "du", "dalpha",
+          "dH", "divv")
+
+
+def _pair(prob, **kw):
+    runs = {e: hydro.run(prob, progress=False, engine=e, **kw) for e in ("python", "compiled")}
+    return runs["python"], runs["compiled"]
+
+
+CASES = {
+    "sod-ssph": (lambda: problems.get("sod", n=120), dict(scheme="ssph", t_end=0.08)),
+    "sod-walls-disph": (lambda: problems.get("sod", n=100, boundary="walls"),
+                        dict(scheme="disph", t_end=0.03)),
+    "gresho-ssph-ac-switch": (lambda: problems.get("gresho", dim=2, n=16),
+                              dict(scheme="ssph-ac", t_end=0.05,
+                                   av={"switch": "mm97", "balsara": True})),
+    "kh-disph-mass-quintic": (lambda: problems.get("kh", n=16),
+                              dict(scheme="disph", t_end=0.12, kernel="quintic", neighbours=40,
+                                   h_from="mass", snapshots=(0.05,))),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_step_is_the_python_step_bitwise(case):
+    make, kw = CASES[case]
+    py, cc = _pair(make(), **kw)
+    assert py.steps == cc.steps > 10 and py.t == cc.t
+    for f in FIELDS:
+        assert np.array_equal(getattr(py.state, f), getattr(cc.state, f)), f
+    for (ta, a), (tb, b) in zip(py.snapshots, cc.snapshots):
+        assert ta == tb and all(np.array_equal(a[k], b[k]) for k in a)
+    assert np.array_equal(py.log["t"], cc.log["t"]) and np.array_equal(py.log["dt"], cc.log["dt"])
+    assert np.array_equal(py.log["rebuilds"], cc.log["rebuilds"])
+    # the log's energy sums: sequential in the loop, pairwise in numpy
+    e = py.log["energy"]
+    assert np.max(np.abs(cc.log["energy"] - e)) <= 1e-14 * np.max(np.abs(e)) * 10
+    assert np.allclose(cc.log["momentum"], py.log["momentum"], rtol=0, atol=1e-15)
+
+
+def test_single_steps_and_sim_step_use_the_loop():
+    prob = problems.get("sod", n=80)
+    a = Simulation(prob, "disph", engine="python")
+    b = Simulation(prob, "disph")
+    assert a.fast is None and b.fast is not None
+    for _ in range(15):
+        dt = a.dt_next
+        a.step(dt)
+        b.step(dt)
+    assert a.t == b.t and a.dt_next == b.dt_next and a.dt_limiter == b.dt_limiter
+    for f in FIELDS:
+        assert np.array_equal(getattr(a.state, f), getattr(b.state, f)), f
+    assert np.array_equal(a.vsig, b.vsig)
+
+
+def test_engine_choice():
+    sod = problems.get("sod", n=60)
+    assert Simulation(sod, "ssph").fast is not None
+    assert Simulation(sod, "ydisph").fast is None                  # iterated Z: Python step
+    col = problems.get("hydrostatic", n=8)                          # gravity: Python step
+    assert Simulation(col, "ssph").fast is None
+    with pytest.raises(ValueError, match="external acceleration"):
+        Simulation(col, "ssph", engine="compiled")
+    with pytest.raises(ValueError, match="not one of the plain-weight"):
+        Simulation(sod, "ve", engine="compiled")
+    with pytest.raises(ValueError, match="engine='fast'"):
+        Simulation(sod, "ssph", engine="fast")
+
+
+def _blowup(u0):
+    rng = np.random.default_rng(3)
+    n = 64
+    box = Box([0.0], [1.0], periodic=[False])
+    x = np.sort(rng.uniform(0.3, 0.7, n))[:, None]
+    return SimpleNamespace(box=box, x=x, v=np.zeros((n, 1)), m=np.full(n, 1.0 / n),
+                           u=np.full(n, u0), gamma=1.4, t_end=1.0, name="blowup")
+
+
+def test_errors_are_the_engines_errors():
+    # a particle pushed out of a non-periodic box: the box's own message, from either engine
+    prob = _blowup(1.0)
+    prob.v = np.zeros((64, 1))
+    prob.v[-1] = 50.0
+    for engine in ("python", "compiled"):
+        with pytest.raises(ValueError, match="outside the non-periodic box on axis 0"):
+            hydro.run(prob, scheme="ssph", neighbours=6, progress=False, engine=engine)
+    # a fixed time step far too large: non-positive internal energy, named
+    for engine in ("python", "compiled"):
+        sim = Simulation(problems.get("sod", n=60), "ssph", engine=engine)
+        with pytest.raises(ValueError, match=r"internal energy of particle \d+ is"):
+            for _ in range(40):
+                sim.step(0.05)
+    sim = Simulation(problems.get("sod", n=60), "ssph")
+    with pytest.raises(ValueError, match="not a positive, finite time step"):
+        sim.step(float("nan"))
+
+
+def test_chunked_run_equals_single_steps_and_restarts(tmp_path):
+    prob = problems.get("sod", n=100)
+    kw = dict(scheme="ssph", t_end=0.05, progress=False)
+    full = hydro.run(prob, checkpoint=tmp_path / "a.npz", **kw)
+    part = hydro.run(prob, checkpoint=tmp_path / "b.npz", max_steps=full.steps // 3, **kw)
+    rest = hydro.run(prob, restart=tmp_path / "b.npz", **kw)
+    each = hydro.run(prob, checkpoint=tmp_path / "c.npz", checkpoint_every=0, **kw)  # 1 step a call
+    assert part.steps == full.steps // 3
+    for r in (rest, each):
+        assert r.steps == full.steps
+        for f in FIELDS:
+            assert np.array_equal(getattr(r.state, f), getattr(full.state, f)), f
+        assert np.array_equal(r.log["energy"], full.log["energy"])
+
+
+# ------------------------------------------------------------------- pair-list pieces
+@settings(max_examples=40, deadline=None)
+@given(n=hs.integers(1, 90), periodic=hs.booleans(), seed=hs.integers(0, 2**31),
+       spread=hs.floats(1.0, 8.0))
+def test_1d_builder_has_the_rows_of_the_cell_search(n, periodic, seed, spread):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 2.0, n)
+    Hs = rng.uniform(0.01, 0.1, n) * np.where(x > 1.0, spread, 1.0)
+    box = Box([0.0], [2.0], periodic=[periodic])
+    ip, ind = _symmetric_pairs_1d(x, Hs, 2.0, periodic)
+    pl = neighbors.pairs(x[:, None], Hs, box=box, mode="symmetric", geometry=False)
+    assert np.array_equal(ip, pl.indptr)
+    for i in range(n):
+        row = ind[ip[i]:ip[i + 1]]
+        assert np.all(np.diff(row) > 0)                   # sorted, no duplicates
+        assert np.array_equal(row, np.sort(pl.indices[pl.indptr[i]:pl.indptr[i + 1]]))
+
+
+@pytest.mark.parametrize("name, kw, bound", [("gresho", dict(dim=2, n=32), 1.05),
+                                             ("sod", dict(n=200), 1.15)])
+def test_rebuilds_do_not_inflate_the_list(name, kw, bound):
+    """Before, every rebuild searched 1.5x the largest iterate of each particle that ran out of
+    margin (most of them at once): the Gresho list grew from 45 to 82 pairs per row on average
+    and the run was 30% slower."""
+    sim = Simulation(problems.get(name, **kw), "ssph")
+    first = sim.pairs.indices.size
+    b0 = sim.pairs.builds
+    sizes = []
+    for _ in range(120):
+        sim.step(sim.dt_next)
+        sizes.append(sim.pairs.indices.size)
+    assert sim.pairs.builds - b0 >= 5
+    assert np.mean(sizes) <= bound * first, np.mean(sizes) / first
