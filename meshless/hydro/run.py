@@ -133,6 +133,17 @@ class _Progress:
         return (f"[{self.label}] step {sim.steps}  t = {sim.t:.5g} / {t_end:.5g}  "
                 f"dt = {sim.dt_next:.3g}  {rate:.1f} steps/s")
 
+    def next_pause(self):
+        """Simulated time after which a run stepping many steps per call must come back here:
+        the next tenth of a redirected log (its first update comes after the first step)."""
+        if not self.enabled or (self.bar is not None and self.bar.tty):
+            return np.inf
+        if self.bar is None:
+            return -np.inf
+        if self._next_tenth >= 10:
+            return np.inf
+        return self.t_start + (self._next_tenth - 1e-9) / 10 * self.bar.total
+
     def update(self, sim, t_end, force=False):
         if not self.enabled:
             return
@@ -369,7 +380,8 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
                 t_call = time.perf_counter()
                 with threads_for(sim.state.n):
                     rec = sim.fast.advance(k, target=target, dt=dt, eps=eps, t_end=t_end,
-                                           budget=step_budget if dt is None else None)
+                                           budget=step_budget if dt is None else None,
+                                           pause=prog.next_pause())
                 chunk.record(rec["t"].size, time.perf_counter() - t_call)
                 for j in range(rec["t"].size):
                     _log_step(log, rec["t"][j], rec["dt"][j], rec["kinetic"][j],

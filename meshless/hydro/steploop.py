@@ -39,7 +39,8 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
 
     prm: gamma, cfl, beta, alpha_u, alpha_min, alpha_max, ell, tol, vol, t, target, eps,
     dt_fixed (<= 0: the CFL step), t_end, step_budget (inf: none), dt (the pending step's, on
-    resume), land (1.0 when the pending step lands on target).
+    resume), land (1.0 when the pending step lands on target), t_pause (return after the step
+    that reaches it, without shortening any step: progress lines).
     iprm: kid, zmode (0: Z = m, 1: Z = (gamma - 1) m u), balsara, switch, viscosity density
     (1: SPH mass density), maxit, max_steps, resume (1: the last call stopped in a step after
     its drift, at the H solve), density mode, any fixed, check box (a non-periodic axis),
@@ -55,6 +56,7 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
     limiter = iprm[11]
     g1 = gamma - 1.0
     gg = gamma * (gamma - 1.0)
+    t_pause = prm[17]
     noY = np.empty(0)
     dt_next = prm[15]
     dt = prm[15]
@@ -206,6 +208,8 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
         done += 1
         if land:
             return LANDED, done, t, dt_next, 0.0, limiter
+        if t >= t_pause:
+            return DONE, done, t, dt_next, 0.0, limiter
     return DONE, done, t, dt_next, 0.0, limiter
 
 
@@ -282,7 +286,7 @@ class CompiledStep:
         self.prm = np.array([sim.gamma, sim.cfl, av.beta, float(sim.scheme.conductivity),
                              av.alpha_min, av.alpha_max, av.ell, 1e-10,
                              _k.unit_ball_volume(dim), 0.0, np.inf, 0.0, 0.0, np.inf, np.inf,
-                             0.0, 0.0])
+                             0.0, 0.0, np.inf])
 
     def _own(self):
         st = self.sim.state
@@ -295,9 +299,10 @@ class CompiledStep:
                 setattr(st, name, arr)
             seen.add(id(arr))
 
-    def advance(self, max_steps, target=np.inf, dt=None, eps=0.0, t_end=np.inf, budget=np.inf):
-        """Up to ``max_steps`` steps (fewer when one lands on ``target`` or a check of the run
-        loop fails); returns the per-step log: dict of t, dt, kinetic, thermal, momentum and
+    def advance(self, max_steps, target=np.inf, dt=None, eps=0.0, t_end=np.inf, budget=np.inf,
+                pause=np.inf):
+        """Up to ``max_steps`` steps (fewer when one lands on ``target``, after the step that
+        reaches ``pause``, or when a check of the run loop fails); returns the per-step log: dict of t, dt, kinetic, thermal, momentum and
         rebuilds (pair-list builds so far)."""
         sim, st = self.sim, self.sim.state
         pairs = sim.pairs
@@ -308,7 +313,7 @@ class CompiledStep:
         prm, iprm, w = self.prm, self.iprm, self.work
         prm[9:15] = (sim.t, target, eps, 0.0 if dt is None else float(dt), t_end,
                      np.inf if budget is None else budget)
-        prm[15], prm[16] = sim.dt_next, 0.0
+        prm[15], prm[16], prm[17] = sim.dt_next, 0.0, pause
         iprm[6], iprm[7], iprm[11] = max_steps, 0, sim.dt_limiter
         done = 0
         rebuilds = 0
