@@ -72,7 +72,11 @@ def _symmetric_pairs_1d(x, Hs, L, periodic):
         for k in range(-left[a], right[a] + 1):
             if k == 0:
                 continue
-            b = (a + k) % n
+            b = a + k
+            if b >= n:
+                b -= n
+            elif b < 0:
+                b += n
             j = o[b]
             d = abs(xs[b] - xs[a])
             if periodic and d > 0.5 * L:
@@ -87,7 +91,11 @@ def _symmetric_pairs_1d(x, Hs, L, periodic):
     for a in range(n):
         i = o[a]
         for k in range(-left[a], right[a] + 1):
-            b = (a + k) % n
+            b = a + k
+            if b >= n:
+                b -= n
+            elif b < 0:
+                b += n
             j = o[b]
             indices[fill[i]] = j
             fill[i] += 1

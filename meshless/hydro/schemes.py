@@ -86,9 +86,10 @@ class Scheme:
         return sim.state.m
 
     def volume(self, sim, x, v, u, V):
-        """The density-loop hook: Z, y = sum Z_j W_ij, grad-h g, div v, |curl v|."""
+        """The density-loop hook: Z, y = sum Z_j W_ij, grad-h g, div v, |curl v| (None when the
+        viscosity has no switch that reads them: the pass is then ~25% cheaper)."""
         Z = self.weights(sim, u)
-        s = sim.sums(x, v, Z)
+        s = sim.sums(x, v, Z, want_div=sim.av.needs_div)
         return dict(Z=Z, y=s["y"], g=sim.grad_h(s), div=s["div"], curl=s["curl"])
 
     def evaluate(self, sim, x, v, u, V, alpha, t):
@@ -227,7 +228,7 @@ class YDISPH(Scheme):
         else:
             sim.warn(f"ydisph relaxation stopped at max_iter={kmax} with residual {res:.3g} > tol={tol:g}")
         # the full pass (grad-h sums, div v) with the Z used: y here equals the last y^k bitwise
-        s = sim.sums(x, v, Z)
+        s = sim.sums(x, v, Z, want_div=sim.av.needs_div)
         sim.state.extra["ydisph_ratio"] = Z / E
         return dict(Z=Z, y=s["y"], g=sim.grad_h(s), div=s["div"], curl=s["curl"],
                     iterations=k, residual=res)
@@ -271,7 +272,7 @@ class VE(Scheme):
             raise ValueError(f"ve v_init={how!r}: choose 'shepard', 'sph' or 'solve'")
 
     def volume(self, sim, x, v, u, V):
-        s = sim.sums(x, v, V)
+        s = sim.sums(x, v, V, want_div=sim.av.needs_div)
         n = V.size
         return dict(Z=V, y=np.ones(n), g=np.zeros(n), div=s["div"], curl=s["curl"],
                     constraint=float(np.max(np.abs(s["y"] - 1.0))))
@@ -350,7 +351,7 @@ class SPSPH(Scheme):
 
     def volume(self, sim, x, v, u, V):
         Z = sim.state.extra["spsph_Z"]         # constant per particle, like a mass
-        s = sim.sums(x, v, Z)
+        s = sim.sums(x, v, Z, want_div=sim.av.needs_div)
         return dict(Z=Z, y=sim.field("spsph_y"), g=np.zeros(Z.size), div=s["div"],
                     curl=s["curl"])
 

@@ -31,7 +31,7 @@ class State:
     V : (N,) particle volume: Z / y, or the evolved volume of ``ve``
     alpha_visc : (N,) artificial-viscosity alpha per particle
     a, du, dV, dalpha : time derivatives of v, u, V, alpha_visc
-    divv : (N,) SPH velocity divergence (for the switches)
+    divv : (N,) SPH velocity divergence (computed when a viscosity switch reads it, else 0)
     dH : (N,) dH/dt implied by the neighbour-number constraint (the next Newton start)
     """
 

@@ -281,7 +281,8 @@ class CompiledStep:
         av = sim.av
         from meshless import kernels as _k
         self.iprm = np.array([sim.kid, self.zmode, int(av.balsara), int(av.switch is not None),
-                              int(av.density == "mass"), 60, 0, 0, 2, int(self.fixed.any()),
+                              int(av.density == "mass"), 60, 0, 0, 2 if av.needs_div else 1,
+                              int(self.fixed.any()),
                               int(self.check_box), -1], dtype=np.int64)
         self.prm = np.array([sim.gamma, sim.cfl, av.beta, float(sim.scheme.conductivity),
                              av.alpha_min, av.alpha_max, av.ell, 1e-10,

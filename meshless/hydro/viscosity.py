@@ -90,6 +90,11 @@ class Viscosity:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @property
+    def needs_div(self) -> bool:
+        """Whether alpha_i reads div v (and |curl v|): the mm97 switch or the Balsara factor."""
+        return self.switch is not None or self.balsara
+
     def initial_alpha(self, n):
         return np.full(n, self.alpha_min if self.switch else self.alpha)
 

@@ -335,7 +335,7 @@ def density_sums(x, v, H, Z, Zt, pairs, box, kid, want_div=True, m=None):
 
     Returns
     -------
-    dict with y, dy (dy/dH), yt, dyt, div, curl, ym
+    dict with y, dy (dy/dH), yt, dyt, div, curl (None without ``want_div``), ym
     """
     n, dim = x.shape
     L, per = _box_arrays(box, dim)
@@ -346,6 +346,8 @@ def density_sums(x, v, H, Z, Zt, pairs, box, kid, want_div=True, m=None):
              out["y"], out["dy"], out["yt"], out["dyt"], out["div"], out["curl"], out["ym"])
     if m is None:
         out["ym"] = None
+    if mode < 2:
+        out["div"] = out["curl"] = None
     return out
 
 
