@@ -158,3 +158,52 @@ def test_rebuilds_do_not_inflate_the_list(name, kw, bound):
         sizes.append(sim.pairs.indices.size)
     assert sim.pairs.builds - b0 >= 5
     assert np.mean(sizes) <= bound * first, np.mean(sizes) / first
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=hs.integers(2, 80), seed=hs.integers(0, 2**31))
+def test_sorted_rows_and_transpose_map(n, seed):
+    from meshless.hydro.pairlist import _sort_rows_and_transpose
+    rng = np.random.default_rng(seed)
+    x = rng.random((n, 2))
+    Hs = rng.uniform(0.05, 0.3, n)
+    pl = neighbors.pairs(x, Hs, box=Box([0.0, 0.0], [1.0, 1.0], periodic=True),
+                         mode="symmetric", geometry=False)
+    ind, tr = _sort_rows_and_transpose(pl.indptr, pl.indices.astype(np.int32))
+    rows = np.repeat(np.arange(n), np.diff(pl.indptr))
+    for i in range(n):
+        row = ind[pl.indptr[i]:pl.indptr[i + 1]]
+        assert np.all(np.diff(row) > 0)
+        assert np.array_equal(row, np.sort(pl.indices[pl.indptr[i]:pl.indptr[i + 1]]))
+    assert np.array_equal(ind[tr], rows) and np.array_equal(rows[tr], ind)   # tr mirrors
+    assert np.array_equal(tr[tr], np.arange(ind.size))
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_force_pass_reading_the_density_pass_kernel_derivatives_is_bitwise(dim):
+    """forces(..., dw=...) reads w'(r/H_i), w'(r/H_j) stored by the density pass (entries p,
+    tr[p]) instead of evaluating them: every output equal bitwise."""
+    from meshless.hydro import volume_element as ve
+    prob = random_problem_like(dim)
+    sim = Simulation(prob, "ssph", neighbours={1: 6, 2: 20, 3: 40}[dim], engine="python")
+    st = sim.state
+    s = sim.sums(st.x, st.v, st.m)
+    assert s["dw"] is not None and s["dw"].shape == sim.pairs.indices.shape
+    g = sim.grad_h(s)
+    args = (st.x, st.v, st.m, st.u, st.H, st.m, sim.Zt, g, s["y"], st.p, s["ym"], st.c,
+            st.alpha_visc, sim.pairs, sim.box, sim.kid)
+    a = ve.forces(*args, alpha_u=1.0)
+    b = ve.forces(*args, alpha_u=1.0, dw=s["dw"])
+    for u, w in zip(a, b):
+        assert np.array_equal(u, w)
+    with pytest.raises(ValueError, match="one entry per pair"):
+        ve.forces(*args, dw=s["dw"][:-1])
+
+
+def random_problem_like(dim, seed=5):
+    n = {1: 120, 2: 200, 3: 400}[dim]
+    rng = np.random.default_rng(seed)
+    box = Box([0.0] * dim, [1.0] * dim, periodic=True)
+    return SimpleNamespace(box=box, x=rng.random((n, dim)), v=0.3 * rng.standard_normal((n, dim)),
+                           m=np.full(n, 1.0 / n), u=1.0 + rng.random(n), gamma=5 / 3, t_end=0.1,
+                           fixed=None, accel=None, rho=None, name="random")

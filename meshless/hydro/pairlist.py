@@ -18,6 +18,15 @@ from meshless import neighbors
 from meshless.hydro.volume_element import _box_arrays, _displacement2, _solve_h
 
 
+@njit(cache=True, inline="always")
+def _dist_1d(xa, xb, L, periodic):
+    """|xa - xb| by minimum image; exactly symmetric in (xa, xb), so both rows of a pair agree."""
+    d = abs(xa - xb)
+    if periodic and d > 0.5 * L:
+        d = L - d
+    return d
+
+
 @njit(cache=True)
 def _symmetric_pairs_1d(x, Hs, L, periodic):
     """The symmetric list (row i: every j with r_ij < max(Hs_i, Hs_j), self included) in 1D.
@@ -26,95 +35,113 @@ def _symmetric_pairs_1d(x, Hs, L, periodic):
     the sorted order (across the seam of a periodic axis, Hs < L/2), and i also enters the
     row of each such j with r_ij >= Hs_j.  O(N log N + pairs), whatever the spread of Hs
     (the cell search scans cells of the largest Hs everywhere: at Sod's contact, where H
-    jumps 2x, that is ~10x the candidates).  Rows are sorted by j, so a row never depends on
-    the positions it was built at beyond its membership.
+    jumps 2x, that is ~10x the candidates).  Every membership test uses the one symmetric
+    distance :func:`_dist_1d`.  Rows come out sorted by j (insertion sort).
     """
     n = x.shape[0]
     o = np.argsort(x, kind="mergesort")
     xs = x[o]
-    # pass 1: the own part of every row, as (sorted) offsets -k .. +k
-    left = np.zeros(n, dtype=np.int64)      # how many sorted neighbours to the left / right
+    hs = Hs[o]
+    left = np.zeros(n, dtype=np.int64)      # own part: sorted neighbours to the left / right
     right = np.zeros(n, dtype=np.int64)
     for a in range(n):
-        h = Hs[o[a]]
+        h = hs[a]
         k = 1
         while k < n:
             b = a + k
-            shift = 0.0
             if b >= n:
                 if not periodic:
                     break
                 b -= n
-                shift = L
-            if xs[b] + shift - xs[a] >= h:
+            if _dist_1d(xs[a], xs[b], L, periodic) >= h:
                 break
             k += 1
         right[a] = k - 1
         k = 1
         while k < n - right[a]:
             b = a - k
-            shift = 0.0
             if b < 0:
                 if not periodic:
                     break
                 b += n
-                shift = L
-            if xs[a] - (xs[b] - shift) >= h:
+            if _dist_1d(xs[a], xs[b], L, periodic) >= h:
                 break
             k += 1
         left[a] = k - 1
-    # pass 2: counts of the symmetric rows
     cnt = np.empty(n, dtype=np.int64)
     for a in range(n):
-        cnt[o[a]] = left[a] + right[a] + 1
+        cnt[a] = left[a] + right[a] + 1
     for a in range(n):
-        i = o[a]
         for k in range(-left[a], right[a] + 1):
-            if k == 0:
-                continue
             b = a + k
             if b >= n:
                 b -= n
             elif b < 0:
                 b += n
-            j = o[b]
-            d = abs(xs[b] - xs[a])
-            if periodic and d > 0.5 * L:
-                d = L - d
-            if d >= Hs[j]:
-                cnt[j] += 1
-    indptr = np.zeros(n + 1, dtype=np.int64)
+            if k != 0 and _dist_1d(xs[a], xs[b], L, periodic) >= hs[b]:
+                cnt[b] += 1
+    ptr = np.zeros(n + 1, dtype=np.int64)          # in sorted order first
+    for a in range(n):
+        ptr[a + 1] = ptr[a] + cnt[a]
+    col = np.empty(ptr[n], dtype=np.int32)
+    fill = ptr[:-1].copy()
+    for a in range(n):
+        for k in range(-left[a], right[a] + 1):
+            b = a + k
+            if b >= n:
+                b -= n
+            elif b < 0:
+                b += n
+            col[fill[a]] = o[b]
+            fill[a] += 1
+            if k != 0 and _dist_1d(xs[a], xs[b], L, periodic) >= hs[b]:
+                col[fill[b]] = o[a]
+                fill[b] += 1
+    indptr = np.zeros(n + 1, dtype=np.int64)        # rows back in particle order
+    for a in range(n):
+        indptr[o[a] + 1] = cnt[a]
     for i in range(n):
-        indptr[i + 1] = indptr[i] + cnt[i]
-    indices = np.empty(indptr[n], dtype=np.int32)
-    fill = indptr[:-1].copy()
+        indptr[i + 1] += indptr[i]
+    indices = np.empty(ptr[n], dtype=np.int32)
     for a in range(n):
         i = o[a]
-        for k in range(-left[a], right[a] + 1):
-            b = a + k
-            if b >= n:
-                b -= n
-            elif b < 0:
-                b += n
-            j = o[b]
-            indices[fill[i]] = j
-            fill[i] += 1
-            if k != 0:
-                d = abs(xs[b] - xs[a])
-                if periodic and d > 0.5 * L:
-                    d = L - d
-                if d >= Hs[j]:
-                    indices[fill[j]] = i
-                    fill[j] += 1
-    for i in range(n):              # insertion sort: rows are short and nearly sorted
-        for q in range(indptr[i] + 1, indptr[i + 1]):
-            j = indices[q]
-            r = q - 1
-            while r >= indptr[i] and indices[r] > j:
+        q0 = indptr[i]
+        for q in range(ptr[a], ptr[a + 1]):         # insertion sort into place
+            j = col[q]
+            r = q0 + (q - ptr[a]) - 1
+            while r >= q0 and indices[r] > j:
                 indices[r + 1] = indices[r]
                 r -= 1
             indices[r + 1] = j
     return indptr, indices
+
+
+@njit(cache=True)
+def _sort_rows_and_transpose(indptr, indices):
+    """Rows of a symmetric CSR pattern sorted by column, and its transpose map.
+
+    Returns (sorted indices, tr) with tr[p] the position of the mirror entry: if entry p of
+    row i is j, entry tr[p] of row j is i.  Both by counting passes in row order (the
+    transpose of a symmetric pattern is the pattern with sorted rows), O(pairs).
+    """
+    n = indptr.shape[0] - 1
+    out = np.empty_like(indices)
+    fill = indptr[:-1].copy()
+    for i in range(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            if fill[j] >= indptr[j + 1]:
+                raise ValueError("pair list is not symmetric (a row holds j whose row lacks i)")
+            out[fill[j]] = i
+            fill[j] += 1
+    tr = np.empty(indices.shape[0], dtype=np.int64)
+    fill[:] = indptr[:-1]
+    for i in range(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            j = out[p]
+            tr[p] = fill[j]
+            fill[j] += 1
+    return out, tr
 
 
 class VerletList:
@@ -137,6 +164,7 @@ class VerletList:
         self.L, self.per = _box_arrays(box, dim)
         self.indptr = None
         self.indices = None
+        self.tr = None          # transpose map: entry tr[p] of row j mirrors entry p (j) of row i
         self.x0 = None
         self.Hs = None
         self.builds = 0
@@ -157,6 +185,7 @@ class VerletList:
             return
         self.indptr, self.indices = st["indptr"], st["indices"]
         self.x0, self.Hs, self.builds = st["x0"], st["Hs"], int(st["builds"])
+        self.indices, self.tr = _sort_rows_and_transpose(self.indptr, self.indices)
 
     # -------------------------------------------------------------------------- building
     def build(self, x, H):
@@ -168,6 +197,7 @@ class VerletList:
             pl = neighbors.pairs(x, Hs, box=self.box, mode="symmetric", geometry=False)
             self.indptr = pl.indptr
             self.indices = pl.indices.astype(np.int32) if pl.indices.size < 2**31 else pl.indices
+        self.indices, self.tr = _sort_rows_and_transpose(self.indptr, self.indices)
         self.x0 = np.array(x)
         self.Hs = Hs
         self.builds += 1
@@ -178,8 +208,20 @@ class VerletList:
         return float(np.sqrt(np.max(_displacement2(x, self.x0, self.L, self.per)))) if x.size else 0.0
 
     def trusted(self, x):
-        """Radii within which the list is complete for each particle: Hs_i - 2 d_max."""
-        return self.Hs - 2.0 * self.max_displacement(x)
+        """Radii within which the list is complete for each particle: Hs_i - d_i - d_max.
+
+        d_i is particle i's displacement since the build, d_max the largest.  A pair missing
+        from the list had r0 >= max(Hs_i, Hs_j), so now r >= r0 - d_i - d_j >= Hs_i - d_i -
+        d_max: every iterate H_i below the trusted radius sees all its neighbours, and so does
+        every pass over pairs with r < max(H_i, H_j) (the same bound from j's side).  A particle
+        at rest keeps twice the margin of the bound Hs_i - 2 d_max.
+        """
+        if self.x0 is None or self.x0.shape != x.shape:
+            return np.full(x.shape[0], -np.inf)
+        if not x.size:
+            return self.Hs.copy()
+        d2 = _displacement2(x, self.x0, self.L, self.per)
+        return self.Hs - np.sqrt(d2) - float(np.sqrt(np.max(d2)))
 
     def ensure(self, x, H):
         """Make the list complete for supports H (rebuild when needed). Returns True if rebuilt."""
@@ -220,10 +262,10 @@ class VerletList:
         if self.indptr is None:
             self.build(x, H0)
         hmax = np.empty(n)
-        for _ in range(max_rebuilds):
+        for attempt in range(max_rebuilds):
             Hok = self.trusted(x)
             _solve_h(x, H0, Hok, Zt, target, self.indptr, self.indices, self.L, self.per, kid,
-                     vol, tol, maxit, Hout, status, hmax)
+                     vol, tol, maxit, Hout, status, hmax, attempt > 0)
             if np.any(status == 2):
                 i = int(np.flatnonzero(status == 2)[0])
                 raise ValueError(f"smoothing-length iteration did not converge for particle {i} "

@@ -114,7 +114,8 @@ class Scheme:
         dY = np.empty(st.n) if alpha_y > 0 else None
         F, dU, dV, vsig, dyt = forces(x, v, m, u, st.H, Z, sim.Zt, g, y, P, rho_av, c, alpha_eff,
                                       sim.pairs, sim.box, sim.kid, beta=sim.av.beta,
-                                      alpha_u=self.conductivity, alpha_y=alpha_y, dY=dY)
+                                      alpha_u=self.conductivity, alpha_y=alpha_y, dY=dY,
+                                      dw=sim._sums.get("dw"))
         out = dict(F=F, dU=dU, rho=rho, P=P, c=c, vsig=vsig, Z=Z, y=y, dV=dV, dyt=dyt,
                    div=div, curl=curl, info=info)
         if dY is not None:

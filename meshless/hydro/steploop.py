@@ -32,8 +32,8 @@ DONE, LANDED, REBUILD, CHECK, BAD_U, OUTSIDE, NO_H, BAD_ZY = range(8)
 
 @njit(parallel=True, cache=True)
 def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH, vsig, m, fixed,
-             Zt, target_n, indptr, indices, Hs, x0, L, per, lo, hi, prm, iprm,
-             vp, up, ap, aeff, A, Hout, status, hmax, dy, yt, dyts, ym, curl, g, F, dU, sv, dytf,
+             Zt, target_n, indptr, indices, tr, dwp, Hs, x0, L, per, lo, hi, prm, iprm,
+             vp, up, ap, aeff, A, Hok, Hout, status, hmax, dy, yt, dyts, ym, curl, g, F, dU, sv, dytf,
              dti, log_t, log_dt, log_ek, log_eth, log_mom):
     """Up to ``iprm[6]`` KDK steps in place; returns (code, steps done, t, dt, land, particle).
 
@@ -98,13 +98,14 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
                         xk = x[i, k]
                         if not np.isfinite(xk) or (not per[k] and (xk < lo[k] or xk > hi[k])):
                             return OUTSIDE, done, t, dt, 1.0 if land else 0.0, i
+        retry = resume == 1                 # after a rebuild: only the particles not converged
         resume = 0
         hdt = 0.5 * dt
         # ---- evaluate (integrate.Simulation._evaluate with Scheme._zy_evaluate)
         for i in range(n):
             if (not fixed[i] and not up[i] > 0.0) or not np.isfinite(up[i]):
                 return BAD_U, done, t, dt, 1.0 if land else 0.0, i
-        d2max = 0.0
+        d2max = 0.0                                   # pairlist.VerletList.trusted
         for i in range(n):
             s = 0.0
             for k in range(dim):
@@ -112,11 +113,14 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
                 if per[k]:
                     dk -= L[k] * np.rint(dk / L[k])
                 s += dk * dk
+            Hok[i] = s
             if s > d2max:
                 d2max = s
-        Hok = Hs - 2.0 * np.sqrt(d2max)
+        dmax = np.sqrt(d2max)
+        for i in prange(n):
+            Hok[i] = Hs[i] - np.sqrt(Hok[i]) - dmax
         _solve_h(x, H, Hok, Zt, target_n, indptr, indices, L, per, kid, vol, tol, maxit, Hout,
-                 status, hmax)
+                 status, hmax, retry)
         rebuild = False
         for i in range(n):
             if status[i] == 2:
@@ -129,7 +133,7 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
             H[i] = Hout[i]
             Z[i] = m[i] if zmode == 0 else g1 * m[i] * up[i]
         _density(x, vp, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, dyts, divv,
-                 curl, ym)
+                 curl, ym, dwp)
         for i in range(n):
             if not (Z[i] > 0.0 and y[i] > 0.0):
                 return BAD_ZY, done, t, dt, 1.0 if land else 0.0, i
@@ -147,7 +151,7 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
             A[i] = p[i] / (y[i] * y[i])
         rho_av = ym if av_mass else rho
         _force(x, vp, m, up, H, Z, Zt, g, A, rho_av, c, aeff, indptr, indices, L, per, kid, beta,
-               alpha_u, p, F, dU, sv, vsig, dytf, y, 0.0, noY)
+               alpha_u, p, F, dU, sv, vsig, dytf, y, 0.0, noY, dwp, tr)
         for i in prange(n):
             for k in range(dim):
                 a[i, k] = F[i, k] / m[i]
@@ -262,11 +266,12 @@ class CompiledStep:
         n, dim = st.n, sim.dim
         self.zmode = _weight_modes()[type(sim.scheme)]
         e = np.empty
-        self.work = dict(vp=e((n, dim)), up=e(n), ap=e(n), aeff=e(n), A=e(n), Hout=e(n),
+        self.work = dict(vp=e((n, dim)), up=e(n), ap=e(n), aeff=e(n), A=e(n), Hok=e(n), Hout=e(n),
                          status=np.zeros(n, dtype=np.int64), hmax=e(n), dy=e(n), yt=e(n),
                          dyts=e(n), ym=e(n), curl=e(n), g=e(n), F=e((n, dim)), dU=e(n), sv=e(n),
                          dytf=e(n), dti=e(n))
         self.vsig = e(n)
+        self.dwp = e(0)
         self.target_n = (np.full(n, sim.n_ngb) if sim.h_from == "number"
                          else sim.n_ngb * st.m)
         self.Zt = np.ones(n) if sim.h_from == "number" else np.array(st.m)
@@ -324,9 +329,10 @@ class CompiledStep:
             code, k, t, dtk, land, i = _advance(
                 st.x, st.v, st.u, st.H, st.alpha_visc, st.a, st.du, st.dalpha, st.dV, st.rho,
                 st.p, st.c, st.Z, st.y, st.V, st.divv, st.dH, self.vsig, st.m, self.fixed,
-                self.Zt, self.target_n, pairs.indptr, pairs.indices, pairs.Hs, pairs.x0,
+                self.Zt, self.target_n, pairs.indptr, pairs.indices, pairs.tr,
+                self._dw(pairs.indices.shape[0]), pairs.Hs, pairs.x0,
                 pairs.L, pairs.per, self.lo, self.hi, prm, iprm, w["vp"], w["up"], w["ap"],
-                w["aeff"], w["A"], w["Hout"], w["status"], w["hmax"], w["dy"], w["yt"],
+                w["aeff"], w["A"], w["Hok"], w["Hout"], w["status"], w["hmax"], w["dy"], w["yt"],
                 w["dyts"], w["ym"], w["curl"], w["g"], w["F"], w["dU"], w["sv"], w["dytf"],
                 w["dti"], sub["t"], sub["dt"], sub["kinetic"], sub["thermal"], sub["momentum"])
             log["rebuilds"][done:done + k] = pairs.builds
@@ -348,6 +354,12 @@ class CompiledStep:
                 break
             self._raise(code, i, t + dtk)
         return {k: v[:done] for k, v in log.items()}
+
+    def _dw(self, npairs):
+        """The per-pair kernel-derivative buffer of the density pass (grown with the list)."""
+        if self.dwp.shape[0] < npairs:
+            self.dwp = np.empty(int(1.25 * npairs))
+        return self.dwp[:npairs]
 
     def _rebuild(self, count, max_rebuilds=30):
         """What :meth:`VerletList.solve_H` does when an iterate left the trusted radius."""

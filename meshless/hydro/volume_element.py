@@ -94,7 +94,8 @@ def _displacement2(x, x0, L, per):
 
 
 @njit(parallel=True, cache=True)
-def _solve_h(x, H0, Hok, Zt, target, indptr, indices, L, per, kid, vol, tol, maxit, Hout, status, hmax):
+def _solve_h(x, H0, Hok, Zt, target, indptr, indices, L, per, kid, vol, tol, maxit, Hout, status, hmax,
+             retry=False):
     """Per particle: V_d h^d sum_j Zt_j W(r_ij, h) = target_i by safeguarded Newton from H0_i.
 
     Stops after the Newton step that is below sqrt(tol) h (quadratic convergence leaves a
@@ -104,13 +105,17 @@ def _solve_h(x, H0, Hok, Zt, target, indptr, indices, L, per, kid, vol, tol, max
     its h-derivative is -(V_d sigma / h) sum_j Zt_j q_j w'(q_j).  hmax_i: the largest iterate
     tried.  status: 0 converged, 1 an iterate left the trusted radius Hok_i (caller rebuilds
     the pair list and retries from the same start, so the iterates never depend on the list),
-    2 no convergence in maxit iterations.
+    2 no convergence in maxit iterations.  ``retry``: solve again only the particles whose
+    status is not 0 (after a rebuild: a converged particle's iterates all had their
+    neighbours, so its H would come out the same).
     """
     n, dim = x.shape
     iL = 1.0 / L
     c = vol * SIGMA[kid, dim - 1]
     stol = np.sqrt(tol)
     for i in prange(n):
+        if retry and status[i] == 0:
+            continue
         h = H0[i]
         hmax[i] = h
         lo = 0.0
@@ -161,8 +166,14 @@ def _solve_h(x, H0, Hok, Zt, target, indptr, indices, L, per, kid, vol, tol, max
 
 
 @njit(parallel=True, cache=True)
-def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, dyt, div, curl, ym):
-    """mode 0: y only; 1: y, dy/dH, yt, dyt/dH and the mass density ym; 2: also div v, |curl v|."""
+def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, dyt, div, curl, ym,
+             dwp):
+    """mode 0: y only; 1: y, dy/dH, yt, dyt/dH and the mass density ym; 2: also div v, |curl v|.
+
+    ``dwp`` (one entry per pair, or empty): w'(r_ij / H_i) of every pair of row i with
+    r_ij < H_i, 0 for the others, for the force pass at the same x and H (:func:`_force`).
+    """
+    keep = dwp.shape[0] > 0
     n, dim = x.shape
     iL = 1.0 / L
     sig = SIGMA[kid, dim - 1]
@@ -186,10 +197,15 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
             d0, d1, d2 = _sep(x, i, j, L, iL, per, dim)
             r2 = d0 * d0 + d1 * d1 + d2 * d2
             if r2 >= Hi2:
+                if keep:
+                    dwp[p] = 0.0
                 continue
             r = np.sqrt(r2)
             q = r * ih
             w, dw = shape(kid, dim, q)
+            if keep:
+                # the force pass's own test is r < H_i (not r^2 < H_i^2): the same value
+                dwp[p] = dw if r < Hi else 0.0
             sy += Z[j] * w
             if mode > 0:
                 wh = dim * w + q * dw           # dW/dH = -ndw * wh
@@ -217,8 +233,13 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
 
 @njit(parallel=True, cache=True)
 def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, kid,
-           beta, alpha_u, P, F, dU, dVol, vsig, dyt, y, alpha_y, dY):
+           beta, alpha_u, P, F, dU, dVol, vsig, dyt, y, alpha_y, dY, dwp, tr):
+    """The pair loop of :func:`forces`.  With ``tr`` (the transpose map of the pair list,
+    :meth:`meshless.hydro.pairlist.VerletList.build`) and ``dwp`` from the density pass at
+    the same x and H, w'(r/H_i) and w'(r/H_j) are read (entries p and tr[p]) instead of
+    evaluated: the same numbers, a third less work."""
     n, dim = x.shape
+    reuse = tr.shape[0] > 0
     iL = 1.0 / L
     sig = SIGMA[kid, dim - 1]
     ndw = np.empty(n)
@@ -252,10 +273,14 @@ def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, k
             ir = 1.0 / r
             dwi = 0.0
             dwj = 0.0
-            if r < Hi:
-                _, dwi = shape(kid, dim, r * iH[i])
-            if r < Hj:
-                _, dwj = shape(kid, dim, r * iH[j])
+            if reuse:
+                dwi = dwp[p]
+                dwj = dwp[tr[p]]
+            else:
+                if r < Hi:
+                    _, dwi = shape(kid, dim, r * iH[i])
+                if r < Hj:
+                    _, dwj = shape(kid, dim, r * iH[j])
             si = ndw[i] * dwi * ir          # grad W_ij(H_i) = si dx
             sj = ndw[j] * dwj * ir
             # pressure part: coefficients of grad W_ij(H_i) and grad W_ij(H_j)
@@ -307,6 +332,10 @@ def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, k
         vsig[i] = vmax
 
 
+_NONE = np.empty(0)
+_NO_TR = np.empty(0, dtype=np.int64)
+
+
 def _box_arrays(box, dim):
     L = np.ones(3)
     per = np.zeros(3, dtype=np.bool_)
@@ -335,15 +364,21 @@ def density_sums(x, v, H, Z, Zt, pairs, box, kid, want_div=True, m=None):
 
     Returns
     -------
-    dict with y, dy (dy/dH), yt, dyt, div, curl (None without ``want_div``), ym
+    dict with y, dy (dy/dH), yt, dyt, div, curl (None without ``want_div``), ym, and dw (the
+    kernel derivatives per pair for :func:`forces`, when ``pairs`` has a transpose map ``tr``)
     """
     n, dim = x.shape
     L, per = _box_arrays(box, dim)
     out = {k: np.empty(n) for k in ("y", "dy", "yt", "dyt", "div", "curl", "ym")}
     mode = {False: 1, True: 2, "y": 0}[want_div]
     mm = Zt if m is None else m
+    tr = getattr(pairs, "tr", None)
+    out["dw"] = np.empty(pairs.indices.shape[0]) if mode > 0 and tr is not None else _NONE
     _density(x, v, H, Z, Zt, mm, pairs.indptr, pairs.indices, L, per, kid, mode,
-             out["y"], out["dy"], out["yt"], out["dyt"], out["div"], out["curl"], out["ym"])
+             out["y"], out["dy"], out["yt"], out["dyt"], out["div"], out["curl"], out["ym"],
+             out["dw"])
+    if out["dw"] is _NONE:
+        out["dw"] = None
     if m is None:
         out["ym"] = None
     if mode < 2:
@@ -362,7 +397,7 @@ def grad_h(H, dim, dy, yt, dyt):
 
 
 def forces(x, v, m, u, H, Z, Zt, g, y, P, rho, c, alpha, pairs, box, kid, beta=2.0, alpha_u=0.0,
-           alpha_y=0.0, dY=None):
+           alpha_y=0.0, dY=None, dw=None):
     """Pressure + viscosity (+ conductivity) forces and heating of the (Z, y) family.
 
     Implements the equations in the module docstring: Hopkins 2013 sec. 2 in the (Z, y)
@@ -386,6 +421,8 @@ def forces(x, v, m, u, H, Z, Zt, g, y, P, rho, c, alpha, pairs, box, kid, beta=2
     dyt : (N,) d yt_i/dt at fixed H_i = sum_j Zt_j v_ij . grad W_ij(H_i) (predicts the next H)
 
     With ``alpha_y`` > 0 the pseudo-density diffusion D_i is written into the (N,) array ``dY``.
+    ``dw``: the ``dw`` of :func:`density_sums` at the same x, H and pair list (the kernel
+    derivatives are then read, not evaluated; the results are the same).
     """
     n, dim = x.shape
     L, per = _box_arrays(box, dim)
@@ -400,8 +437,14 @@ def forces(x, v, m, u, H, Z, Zt, g, y, P, rho, c, alpha, pairs, box, kid, beta=2
             raise ValueError("forces: alpha_y > 0 needs an output array dY of shape (N,)")
     else:
         dY = np.empty(0)
+    tr = getattr(pairs, "tr", None)
+    if dw is None or tr is None:
+        dw, tr = _NONE, _NO_TR
+    elif dw.shape != (pairs.indices.shape[0],):
+        raise ValueError(f"forces: dw has shape {dw.shape}, not one entry per pair "
+                         f"({pairs.indices.shape[0]}); pass the dw of density_sums on this list")
     _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, pairs.indptr, pairs.indices, L, per, kid,
-           float(beta), float(alpha_u), P, F, dU, sv, vsig, dyt, y, float(alpha_y), dY)
+           float(beta), float(alpha_u), P, F, dU, sv, vsig, dyt, y, float(alpha_y), dY, dw, tr)
     dV = sv * Z / (y * y)
     return F, dU, dV, vsig, dyt
 
