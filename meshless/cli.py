@@ -133,6 +133,10 @@ def build_parser():
     r.add_argument("--quiet", action="store_true",
                    help="no progress on stderr (a bar on a terminal, a line per tenth of the "
                         "run otherwise)")
+    r.add_argument("--engine", choices=("auto", "compiled", "python"), default="auto",
+                   help="who advances the step: the compiled step loop where it applies "
+                        "(auto, default; ssph, ssph-ac, disph), always Python, or compiled "
+                        "(an error where it does not apply); the trajectory is the same")
 
     pl = sub.add_parser("plot", help="draw a snapshot of 'meshless run' to PNG",
                         description="Draw a snapshot (.npz or .h5 written by 'meshless run'): "

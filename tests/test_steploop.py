@@ -207,3 +207,16 @@ def random_problem_like(dim, seed=5):
     return SimpleNamespace(box=box, x=rng.random((n, dim)), v=0.3 * rng.standard_normal((n, dim)),
                            m=np.full(n, 1.0 / n), u=1.0 + rng.random(n), gamma=5 / 3, t_end=0.1,
                            fixed=None, accel=None, rho=None, name="random")
+
+
+def test_cli_engine_flag_gives_the_same_final_state(tmp_path):
+    from meshless import cli, io
+    finals = {}
+    for engine in ("python", "compiled"):
+        out = tmp_path / engine
+        assert cli.main(["run", "sod", "--scheme", "disph", "--n", "60", "--t-end", "0.05",
+                         "--engine", engine, "--quiet", "--out", str(out)]) == 0
+        finals[engine], _ = io.load_snapshot(out / "final.npz")
+    for k, a in finals["python"].items():
+        assert np.array_equal(a, finals["compiled"][k]), k
+    assert cli.main(["run", "sod", "--scheme", "ssph", "--n", "60", "--engine", "fast"]) == 2

@@ -101,7 +101,8 @@ def test_div_and_curl_of_linear_fields(kind, dim):
     A = rng.standard_normal((dim, dim))
     v = x @ A.T + rng.standard_normal(dim)
     m = (1.0 + 0.5 * rng.random(len(x))) / len(x)       # unequal masses: Z = m weights the sums
-    sim = Simulation(problem(x, v, m=m), "ssph", av=False)
+    # a switch reads div v, so the engine computes it (without one the density pass skips it)
+    sim = Simulation(problem(x, v, m=m), "ssph", av={"switch": "mm97"})
     st = sim.state
     s = sim.sums(st.x, st.v, st.m)
     ref_div, ref_curl = reference_div_curl(st.x, st.v, st.m, st.H)
@@ -232,7 +233,7 @@ def hand_sums(st):
 
 
 def test_three_particles_h_and_density_by_hand():
-    sim = Simulation(three(), "ssph", neighbours=N_NGB, av=False)
+    sim = Simulation(three(), "ssph", neighbours=N_NGB, av={"switch": "mm97"})   # reads div v
     st = sim.state
     x = st.x[:, 0]
     # H solves 2 H sum_j W(r_ij, H_i) = N_ngb (number density, Zt = 1)
@@ -242,6 +243,10 @@ def test_three_particles_h_and_density_by_hand():
     assert np.allclose(st.rho, rho, rtol=1e-13, atol=0)
     assert np.allclose(st.divv, div, rtol=1e-13, atol=1e-13 * np.abs(div).max())
     assert np.allclose(st.p, 0.4 * rho * st.u, rtol=1e-13, atol=0)
+    # without a switch (or Balsara) nothing reads div v: the density pass skips it
+    plain = Simulation(three(), "ssph", neighbours=N_NGB, av=False)
+    assert np.array_equal(plain.state.divv, np.zeros(3))
+    assert np.array_equal(plain.state.rho, st.rho) and np.array_equal(plain.state.H, st.H)
 
 
 @pytest.mark.parametrize("moving", [False, True])

@@ -225,7 +225,7 @@ def _save(path, sim, problem, log, snaps, snap_done, fixed_dt):
 def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapshots=(),
         progress=True, checkpoint=None, checkpoint_every=None, restart=None, cfl=0.3, av=None,
         dt=None, max_steps=None, skin=None, h_from="number", step_budget=STEP_BUDGET,
-        **scheme_params) -> Result:
+        engine="auto", **scheme_params) -> Result:
     """Run one hydrodynamics problem with one scheme (any name of ``meshless.hydro.SCHEMES``).
 
     Parameters
@@ -251,6 +251,9 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
     step_budget : stop with an error naming the limiting particle when the projected number of
         remaining steps (t_end - t) / dt exceeds this (default ``STEP_BUDGET`` = 1e7; None: no
         limit): a run that would take absurdly long says so at once instead of hanging
+    engine : "auto" (default), "compiled" or "python": who advances the step
+        (:class:`~meshless.hydro.integrate.Simulation`; the compiled step loop of
+        :mod:`meshless.hydro.steploop` gives bitwise the same trajectory, faster)
     **scheme_params : passed to the scheme (e.g. ``alpha=0.5`` for ydisph)
 
     Returns
@@ -298,7 +301,7 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
                              "that meshless.hydro.run / meshless run wrote")
         state = State.from_arrays(ck["state"])
         sim = Simulation(problem, scheme, kernel, neighbours, cfl, av, skin, h_from, state=state,
-                         **scheme_params)
+                         engine=engine, **scheme_params)
         want = _io.to_jsonable(_config(sim, problem))
         if ck["config"] != want:
             diff = {k: (ck["config"].get(k), want.get(k)) for k in want if ck["config"].get(k) != want.get(k)}
@@ -333,7 +336,7 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
         snap_done = sum(1 for s in snap_times if s <= sim.t + 1e-12 * t_end)
     else:
         sim = Simulation(problem, scheme, kernel, neighbours, cfl, av, skin, h_from,
-                         **scheme_params)
+                         engine=engine, **scheme_params)
     label = f"{getattr(problem, 'name', 'run')}/{sim.scheme.name}"
     prog = _Progress(progress, label)
     prog.steps0 = sim.steps
@@ -481,7 +484,8 @@ def run_cli(args) -> int:
         res = run(prob, scheme=args.scheme, kernel=args.kernel,
                   neighbours=args.neighbours, t_end=args.t_end, snapshots=args.snapshots or (),
                   checkpoint=ckpt, checkpoint_every=args.checkpoint_every, restart=args.restart,
-                  progress=not getattr(args, "quiet", False))
+                  progress=not getattr(args, "quiet", False),
+                  engine=getattr(args, "engine", None) or "auto")
     except (ValueError, OSError) as exc:
         print(f"meshless run: error: {exc}", file=sys.stderr)
         return 1
