@@ -7,8 +7,8 @@
   spacings and its interface pressure error is ~0.2, disph's and spsph's < 0.005 and < 0.002);
   mfm is the quietest; efg refuses walls (a row "unsupported", not a crash);
 * with the engine's default settings (constant alpha = 1, cubic spline, 32 neighbours) DISPH's
-  and SPSPH's light upper layer goes unstable after t ~ 0.8 (slow: v_rms/c_s at t = 1 of the same
-  order as ssph's);
+  and SPSPH's light upper layer goes unstable after t ~ 0.6 (slow: v_rms/c_s at t = 1 of the same
+  order as ssph's, its amplitude seeded by round-off: pinned to a measured ensemble's band);
 * the free surface (stiffened gas): ssph breaks down at the first steps (negative u in the top
   row), disph's top row is displaced by ~2.7 spacings (it sinks: the surface rows overturn),
   spsph holds it to 1e-3 spacing; mfm refuses the stiffened gas (slow);
@@ -82,14 +82,25 @@ def test_air_water_every_scheme(scheme):
 
 @pytest.mark.slow
 def test_air_water_default_settings_upper_layer_unstable():
-    # measured at t = 1: ssph 1.87e-2, disph 1.06e-2, spsph 1.92e-2 (upper layer 1.5e-2, 2.7e-2)
+    """The default settings: quiet until t ~ 0.55, then an instability seeded by round-off.
+
+    Its amplitude at t = 1 is set by the round-off that seeds it, so it is pinned to the band
+    of a measured ensemble, not to one run: the exact lattice start and four starts moved by
+    2e-16 (an ulp) gave v_rms/c_s at t = 1 of ssph 0.016-0.022, disph 0.0091-0.0133, spsph
+    0.0069-0.011 (and 0.0187, 0.0106, 0.0192 with the pair rows in the cell order of the
+    earlier list builder: the same equations, another summation order).  The light upper layer
+    is the more unstable one in every run; by how much (17x on the exact lattice, 1.2-1.4x
+    from an ulp-perturbed start) is round-off too (docs/studies-2d.md).
+    """
     vs, vd, vp = (vrms(x, settings="default") for x in ("ssph", "disph", "spsph"))
-    assert vs == pytest.approx(1.866e-2, rel=0.1)
-    assert vd == pytest.approx(1.056e-2, rel=0.1)
-    assert vp == pytest.approx(1.915e-2, rel=0.1)
-    d = air("disph", settings="default")
-    assert max(d["mach_rms"][1:12]) < 1e-3               # quiet until t = 0.55
-    assert d["mach_rms_upper"][-1] > 5 * d["mach_rms_lower"][-1]
+    assert 0.014 < vs < 0.025
+    assert 0.008 < vd < 0.016
+    assert 0.005 < vp < 0.025
+    assert vs / 3 < vd < vs and vs / 4 < vp < vs      # of the same order as ssph's, below it
+    for scheme in ("disph", "spsph"):
+        d = air(scheme, settings="default")
+        assert max(d["mach_rms"][1:12]) < 1e-3           # quiet until t = 0.55
+        assert d["mach_rms_upper"][-1] > d["mach_rms_lower"][-1]
 
 
 @pytest.mark.slow

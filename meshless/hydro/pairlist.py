@@ -134,7 +134,7 @@ def _sort_rows_and_transpose(indptr, indices):
                 raise ValueError("pair list is not symmetric (a row holds j whose row lacks i)")
             out[fill[j]] = i
             fill[j] += 1
-    tr = np.empty(indices.shape[0], dtype=np.int64)
+    tr = np.empty_like(indices)                 # int32 while the list has < 2^31 entries
     fill[:] = indptr[:-1]
     for i in range(n):
         for p in range(indptr[i], indptr[i + 1]):
