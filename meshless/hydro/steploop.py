@@ -102,11 +102,10 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
         resume = 0
         hdt = 0.5 * dt
         # ---- evaluate (integrate.Simulation._evaluate with Scheme._zy_evaluate)
+        d2max = 0.0                                   # pairlist.VerletList.trusted
         for i in range(n):
             if (not fixed[i] and not up[i] > 0.0) or not np.isfinite(up[i]):
                 return BAD_U, done, t, dt, 1.0 if land else 0.0, i
-        d2max = 0.0                                   # pairlist.VerletList.trusted
-        for i in range(n):
             s = 0.0
             for k in range(dim):
                 dk = x[i, k] - x0[i, k]
@@ -172,28 +171,16 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
             dH[i] = -k_ * dytf[i] / (1.0 + k_ * dyts[i])
             V[i] = Z[i] / y[i]
             dti[i] = cfl * (0.5 * H[i]) / vsig[i]
-        # next time step: the first NaN, else the first minimum, over moving particles
-        limiter = -1
-        best = np.inf
-        for i in range(n):
-            if fixed[i]:
-                continue
-            if np.isnan(dti[i]):
-                limiter = i
-                best = dti[i]
-                break
-            if limiter < 0 or dti[i] < best:
-                limiter = i
-                best = dti[i]
-        dt_next = best
-        # ---- closing half kick
-        for i in prange(n):
-            for k in range(dim):
+            for k in range(dim):                            # the closing half kick
                 v[i, k] = v[i, k] + hdt * a[i, k]
             u[i] = u[i] + hdt * du[i]
             if switch:
                 alpha[i] = min(max(alpha[i] + hdt * dalpha[i], amin), amax)
-        t = target if land else t + dt
+        # next time step: the first NaN, else the first minimum, over moving particles; and
+        # the log's sums
+        limiter = -1
+        best = np.inf
+        nan = False
         ek = 0.0
         eth = 0.0
         for k in range(dim):
@@ -205,6 +192,17 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
                 log_mom[done, k] += m[i] * v[i, k]
             ek += m[i] * s
             eth += m[i] * u[i]
+            if fixed[i] or nan:
+                continue
+            if np.isnan(dti[i]):
+                limiter = i
+                best = dti[i]
+                nan = True
+            elif limiter < 0 or dti[i] < best:
+                limiter = i
+                best = dti[i]
+        dt_next = best
+        t = target if land else t + dt
         log_t[done] = t
         log_dt[done] = dt
         log_ek[done] = 0.5 * ek
