@@ -60,7 +60,7 @@ def run(monkeypatch, scheme, threads, skin, steps=25):
     return sim, set(seen)
 
 
-@pytest.mark.parametrize("scheme", ["disph"])
+@pytest.mark.parametrize("scheme", ["disph", "ve"])      # the compiled loop; the Python step
 def test_thread_count_and_skin_do_not_change_the_run(monkeypatch, scheme):
     assert numba.config.NUMBA_NUM_THREADS >= 2, "tests/conftest.py asks numba for 2 threads"
     runs = {}
@@ -74,16 +74,14 @@ def test_thread_count_and_skin_do_not_change_the_run(monkeypatch, scheme):
         assert a.t == b.t and a.steps == b.steps
         for k in FIELDS:
             assert np.array_equal(getattr(a.state, k), getattr(b.state, k)), (skin, k)
-    # skin: the same run to round-off (measured <= 2e-15 of each field's max after 25 steps).
-    # Not bitwise: a list rebuilt at another time visits the cells in another order, which
-    # changes the summation order within a row (docs/hydro.md, checkpoint/restart)
+    # skin: bitwise the same run.  The list's rows are sorted by j (pairlist: sorted rows and
+    # the transpose map), so a row built at another time or with another margin sums its
+    # members in the same order; entries outside the supports are skipped
     ref = runs[1, 0.2]
     for skin in (0.6, 0.05):
         sim = runs[1, skin]
-        assert sim.steps == ref.steps and sim.t == pytest.approx(ref.t, rel=1e-14)
+        assert sim.steps == ref.steps and sim.t == ref.t
         for k in FIELDS:
-            a, b = getattr(sim.state, k), getattr(ref.state, k)
-            err = np.max(np.abs(a - b)) / np.max(np.abs(b))
-            assert err < 1e-14, (skin, k, err)
+            assert np.array_equal(getattr(sim.state, k), getattr(ref.state, k)), (skin, k)
     # the skins really differ: the list was rebuilt a different number of times
     assert runs[1, 0.05].pairs.builds > runs[1, 0.2].pairs.builds > runs[1, 0.6].pairs.builds
