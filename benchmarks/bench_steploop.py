@@ -3,7 +3,9 @@
 1. 1D Sod, 720 particles (n = 360 per tube copy, mirrored periodic box), ssph, to t = 0.15:
    wall time per step with the compiled step loop (``engine="auto"``, meshless.hydro.steploop)
    and with the Python step (``engine="python"``), run alternately so both see the same load,
-   and their ratio; then the split of one Python step into the compiled kernels (H solve,
+   and their ratio, with the process's CPU time per step beside the wall time (on a loaded
+   machine the wall time also holds the time the process waited for a core); then the split
+   of one Python step into the compiled kernels (H solve,
    density pass, force pass) and the Python around them.  Floor (issue 8): 0.3 ms per step on
    one core.
 2. 2D Gresho vortex, 64^2 particles, ssph, to t = 1: particle-steps per second, both engines.
@@ -32,14 +34,17 @@ def _alternate(prob, repeat, **kw):
     for e in ENGINES:
         hydro.run(prob, scheme="ssph", t_end=0.01, progress=False, engine=e)   # warm-up (compile)
     times = {e: [] for e in ENGINES}
+    cpu = {e: [] for e in ENGINES}
     steps = None
     for _ in range(repeat):
         for e in ENGINES:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = hydro.run(prob, scheme="ssph", progress=False, engine=e, **kw)
             times[e].append(time.perf_counter() - t0)
+            cpu[e].append(time.process_time() - c0)
             steps = res.steps
-    return {e: np.array(v) for e, v in times.items()}, steps
+    return ({e: np.array(v) for e, v in times.items()}, steps,
+            {e: np.array(v) for e, v in cpu.items()})
 
 
 def sod_step_cost(repeat):
@@ -48,8 +53,9 @@ def sod_step_cost(repeat):
     from meshless.hydro import volume_element as ve
 
     prob = problems.get("sod", n=360)
-    times, steps = _alternate(prob, repeat, t_end=0.15)
+    times, steps, cpu = _alternate(prob, repeat, t_end=0.15)
     per_step = {e: t / steps for e, t in times.items()}
+    per_step.update({e + "-cpu": t / steps for e, t in cpu.items()})
     # the split of one Python step at one state: kernels called the way the engine calls them
     sim = Simulation(prob, "ssph", engine="python")
     st = sim.state
@@ -78,7 +84,7 @@ def sod_step_cost(repeat):
 def gresho_rate(repeat, t_end):
     from meshless import problems
     prob = problems.get("gresho", dim=2, n=64)
-    times, steps = _alternate(prob, repeat, t_end=t_end)
+    times, steps, _ = _alternate(prob, repeat, t_end=t_end)
     return {e: prob.n_particles * steps / t for e, t in times.items()}, steps, prob.n_particles
 
 
@@ -97,6 +103,8 @@ def main(argv=None):
     print(f"1D Sod, {n} particles, ssph, t = 0.15 ({steps} steps), {args.repeat} runs each:")
     print(f"  compiled step loop: {_stats(ms['auto'], f3)} per step; floor 0.3 ms")
     print(f"  Python step:        {_stats(ms['python'], f3)} per step")
+    print(f"  CPU time of the process per step (what one core does, whatever the load): "
+          f"compiled {_stats(ms['auto-cpu'], f3)}, Python {_stats(ms['python-cpu'], f3)}")
     r = ms["python"] / ms["auto"]
     print(f"  ratio Python / compiled: {_stats(r, lambda v: f'{v:.2f}x')}")
     kern = t_h + t_d + t_f
