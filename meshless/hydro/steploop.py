@@ -84,8 +84,11 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
                     for k in range(dim):
                         x[i, k] = x[i, k] + dt * v[i, k]
                 for k in range(dim):
-                    if per[k]:
-                        xk = lo[k] + np.mod(x[i, k] - lo[k], L[k])
+                    if per[k]:                      # geometry.Box.wrap, value for value:
+                        ak = x[i, k] - lo[k]        # mod(a, L) is a itself for 0 <= a < L
+                        if not (ak >= 0.0 and ak < L[k]):
+                            ak = np.mod(ak, L[k])
+                        xk = lo[k] + ak
                         x[i, k] = lo[k] if xk >= hi[k] else xk
                     vp[i, k] = v[i, k] + hdt * a[i, k]
                 up[i] = u[i] + hdt * du[i]
