@@ -68,7 +68,7 @@ MUTANTS = [
     Mutant("viscosity-balsara-curl-numerator", "meshless/hydro/viscosity.py",
            "return alpha_i * ad / (ad + np.abs(curl)",
            "return alpha_i * np.abs(curl) / (ad + np.abs(curl)",
-           ("tests/test_switches.py",),
+           ("tests/test_switches.py", "tests/test_steploop.py"),
            "Balsara factor with |curl v| in the numerator instead of |div v|"),
     Mutant("zy-gradh-j-side-Zt-index", "meshless/hydro/volume_element.py",
            "fj = AZ[j] * (Z[i] - Zt[i] * g[j])",
@@ -78,7 +78,7 @@ MUTANTS = [
     Mutant("integrate-cfl-length-H", "meshless/hydro/integrate.py",
            "h = 0.5 * st.H if h is None else h",
            "h = st.H if h is None else h",
-           ("tests/test_timestep.py",),
+           ("tests/test_timestep.py", "tests/test_steploop.py"),
            "CFL length h = H instead of H/2: the time step twice too large"),
     Mutant("mls-simpson-weight-halved", "meshless/mls.py",
            "+ 4.0 * _kernels.shape_d2(kid, dim, 0.5 * q)",
@@ -124,7 +124,7 @@ MUTANTS = [
     Mutant("viscosity-mm97-tau-uses-H", "meshless/hydro/viscosity.py",
            "tau = 0.5 * H / (self.ell * np.maximum(c, 1e-300))",
            "tau = H / (self.ell * np.maximum(c, 1e-300))",
-           ("tests/test_switches.py",),
+           ("tests/test_switches.py", "tests/test_steploop.py"),
            "Morris & Monaghan decay time with H instead of h = H/2"),
     Mutant("viscosity-signal-speed-sign", "meshless/hydro/volume_element.py",
            "            if w < 0.0:\n                vs -= beta * w",
@@ -166,7 +166,7 @@ MUTANTS = [
     Mutant("viscosity-density-of-the-scheme", "meshless/hydro/schemes.py",
            'rho_av = sim._sums["ym"] if sim.av.density == "mass" else rho',
            'rho_av = rho',
-           ("tests/test_shocks.py::test_strong_shock_no_density_spike",),
+           ("tests/test_shocks.py::test_strong_shock_no_density_spike", "tests/test_steploop.py"),
            "the viscosity's rho_ij back to the scheme's m/V (the strong-shock bug of issue 7)"),
     Mutant("spsph-diffusion-sign", "meshless/hydro/volume_element.py",
            "dyr = 2.0 * (y[i] - y[j]) / (y[i] + y[j])",
@@ -180,6 +180,23 @@ MUTANTS = [
             f[0] += 0.5 * fp0""",
            ("tests/test_mfm.py",),
            "mfm's face flux not antisymmetric (momentum no longer conserved)"),
+    # --- issue 8: the compiled step loop and the pair list it leans on (the loop repeats the
+    # Python step's glue, so the mutants above of that glue list tests/test_steploop.py too)
+    Mutant("steploop-dH-rate-sign", "meshless/hydro/steploop.py",
+           "dH[i] = -k_ * dytf[i] / (1.0 + k_ * dyts[i])",
+           "dH[i] = k_ * dytf[i] / (1.0 + k_ * dyts[i])",
+           ("tests/test_steploop.py",),
+           "the compiled loop's dH/dt (the next Newton start) with the wrong sign"),
+    Mutant("pairlist-1d-periodic-image", "meshless/hydro/pairlist.py",
+           "    if periodic and d > 0.5 * L:\n        d = L - d\n    return d",
+           "    if periodic and d > L:\n        d = L - d\n    return d",
+           ("tests/test_steploop.py",),
+           "the 1D builder without the minimum image: pairs across a periodic seam missing"),
+    Mutant("pairlist-trusted-radius", "meshless/hydro/pairlist.py",
+           "return self.Hs - np.sqrt(d2) - float(np.sqrt(np.max(d2)))",
+           "return self.Hs - np.sqrt(d2)",
+           ("tests/test_steploop.py",),
+           "trusted radius without the other particles' displacement (neighbours can be missed)"),
     Mutant("efg-scni-neighbour-side", "meshless/hydro/efg_cells.py",
            "np.concatenate([wn, -wn]), (rows, cols)",
            "np.concatenate([wn, -0.5 * wn]), (rows, cols)",
@@ -267,7 +284,8 @@ def run_one(m: Mutant, verbose=False, all_failures=False) -> tuple[bool, float, 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("-k", default="", help="run only mutants whose name contains this")
+    ap.add_argument("-k", default="", help="run only mutants whose name contains this (several: "
+                    "comma-separated)")
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     ap.add_argument("-v", action="store_true", help="print pytest's output")
     ap.add_argument("--all-failures", action="store_true",
@@ -275,7 +293,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true",
                     help="skip the run of the unmutated tests (only when you just ran it)")
     args = ap.parse_args(argv)
-    todo = [m for m in MUTANTS if args.k in m.name]
+    keys = [k for k in args.k.split(",")]          # -k a,b: the mutants matching any of them
+    todo = [m for m in MUTANTS if any(k in m.name for k in keys)]
     names = [m.name for m in MUTANTS]
     if len(set(names)) != len(names):
         raise SystemExit("mutant names must be unique")
