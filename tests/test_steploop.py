@@ -220,3 +220,38 @@ def test_cli_engine_flag_gives_the_same_final_state(tmp_path):
     for k, a in finals["python"].items():
         assert np.array_equal(a, finals["compiled"][k]), k
     assert cli.main(["run", "sod", "--scheme", "ssph", "--n", "60", "--engine", "fast"]) == 2
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_force_pass_evaluating_each_pair_once_is_bitwise(dim):
+    """Single-threaded, the force pass evaluates each pair once (row i writes row j's terms at
+    entry tr[p]): F, du, dV, v_sig, dyt and the spsph diffusion equal bitwise the row-by-row
+    pass, with viscosity, conductivity (alpha_u) and y diffusion (alpha_y) all on."""
+    from meshless.hydro import volume_element as ve
+    prob = random_problem_like(dim)
+    sim = Simulation(prob, "ssph", neighbours={1: 6, 2: 20, 3: 40}[dim], engine="python")
+    st = sim.state
+    s = sim.sums(st.x, st.v, st.m)
+    g = sim.grad_h(s)
+    L, per = ve._box_arrays(sim.box, dim)
+    pr = sim.pairs
+    alpha = 0.5 + np.random.default_rng(1).random(st.n)
+
+    def run(mir):
+        out = [np.zeros((st.n, dim))] + [np.full(st.n, np.nan) for _ in range(5)]
+        A = st.p / (s["y"] * s["y"])
+        ve._force(st.x, st.v, st.m, st.u, st.H, st.m, sim.Zt, g, A, s["ym"], st.c, alpha,
+                  pr.indptr, pr.indices, L, per, sim.kid, 2.0, 1.0, st.p, *out[:5], s["y"], 0.5,
+                  out[5], s["dw"], pr.tr, mir)
+        return out
+
+    import numba
+    old = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        full = run(ve._NO_MIR)
+        once = run(ve.pair_scratch(pr.indices.size))
+    finally:
+        numba.set_num_threads(old)
+    for a, b in zip(full, once):
+        assert np.all(np.isfinite(a)) and np.array_equal(a, b)

@@ -60,7 +60,7 @@ def run(monkeypatch, scheme, threads, skin, steps=25):
     return sim, set(seen)
 
 
-@pytest.mark.parametrize("scheme", ["disph", "ve"])      # the compiled loop; the Python step
+@pytest.mark.parametrize("scheme", ["disph", "ssph-ac", "ve", "spsph"])   # compiled loop; Python step
 def test_thread_count_and_skin_do_not_change_the_run(monkeypatch, scheme):
     assert numba.config.NUMBA_NUM_THREADS >= 2, "tests/conftest.py asks numba for 2 threads"
     runs = {}

@@ -21,10 +21,11 @@ pairwise by numpy on the Python path: the two agree to round-off, not bitwise (t
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange
 
-from meshless.hydro.volume_element import _density, _force, _solve_h
+from meshless.hydro.volume_element import _NO_MIR, _density, _force, _solve_h, pair_scratch
 
 #: return codes of :func:`_advance`
 DONE, LANDED, REBUILD, CHECK, BAD_U, OUTSIDE, NO_H, BAD_ZY = range(8)
@@ -32,7 +33,7 @@ DONE, LANDED, REBUILD, CHECK, BAD_U, OUTSIDE, NO_H, BAD_ZY = range(8)
 
 @njit(parallel=True, cache=True)
 def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH, vsig, m, fixed,
-             Zt, target_n, indptr, indices, tr, dwp, Hs, x0, L, per, lo, hi, prm, iprm,
+             Zt, target_n, indptr, indices, tr, dwp, mir, Hs, x0, L, per, lo, hi, prm, iprm,
              vp, up, ap, aeff, A, Hok, Hout, status, hmax, dy, yt, dyts, ym, curl, g, F, dU, sv, dytf,
              dti, log_t, log_dt, log_ek, log_eth, log_mom):
     """Up to ``iprm[6]`` KDK steps in place; returns (code, steps done, t, dt, land, particle).
@@ -153,7 +154,7 @@ def _advance(x, v, u, H, alpha, a, du, dalpha, dV, rho, p, c, Z, y, V, divv, dH,
             A[i] = p[i] / (y[i] * y[i])
         rho_av = ym if av_mass else rho
         _force(x, vp, m, up, H, Z, Zt, g, A, rho_av, c, aeff, indptr, indices, L, per, kid, beta,
-               alpha_u, p, F, dU, sv, vsig, dytf, y, 0.0, noY, dwp, tr)
+               alpha_u, p, F, dU, sv, vsig, dytf, y, 0.0, noY, dwp, tr, mir)
         for i in prange(n):
             for k in range(dim):
                 a[i, k] = F[i, k] / m[i]
@@ -324,6 +325,7 @@ class CompiledStep:
         iprm[6], iprm[7], iprm[11] = max_steps, 0, sim.dt_limiter
         done = 0
         rebuilds = 0
+        one_thread = numba.get_num_threads() == 1     # rows in order: each pair evaluated once
         self._own()
         while True:
             sub = {k: v[done:] for k, v in log.items()}
@@ -331,7 +333,8 @@ class CompiledStep:
                 st.x, st.v, st.u, st.H, st.alpha_visc, st.a, st.du, st.dalpha, st.dV, st.rho,
                 st.p, st.c, st.Z, st.y, st.V, st.divv, st.dH, self.vsig, st.m, self.fixed,
                 self.Zt, self.target_n, pairs.indptr, pairs.indices, pairs.tr,
-                self._dw(pairs.indices.shape[0]), pairs.Hs, pairs.x0,
+                self._dw(pairs.indices.shape[0]),
+                pair_scratch(pairs.indices.shape[0]) if one_thread else _NO_MIR, pairs.Hs, pairs.x0,
                 pairs.L, pairs.per, self.lo, self.hi, prm, iprm, w["vp"], w["up"], w["ap"],
                 w["aeff"], w["A"], w["Hok"], w["Hout"], w["status"], w["hmax"], w["dy"], w["yt"],
                 w["dyts"], w["ym"], w["curl"], w["g"], w["F"], w["dU"], w["sv"], w["dytf"],

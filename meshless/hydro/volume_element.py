@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numba
 from numba import njit, prange
 
 from meshless.kernels import SIGMA, shape  # numba kernel shapes w(q), w'(q)
@@ -233,13 +234,20 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
 
 @njit(parallel=True, cache=True)
 def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, kid,
-           beta, alpha_u, P, F, dU, dVol, vsig, dyt, y, alpha_y, dY, dwp, tr):
+           beta, alpha_u, P, F, dU, dVol, vsig, dyt, y, alpha_y, dY, dwp, tr, mir):
     """The pair loop of :func:`forces`.  With ``tr`` (the transpose map of the pair list,
     :meth:`meshless.hydro.pairlist.VerletList.build`) and ``dwp`` from the density pass at
     the same x and H, w'(r/H_i) and w'(r/H_j) are read (entries p and tr[p]) instead of
-    evaluated: the same numbers, a third less work."""
+    evaluated: the same numbers, a third less work.
+
+    With ``mir`` ((pairs, 10), single-threaded calls only: rows in order) each pair is
+    evaluated once: row i, for j > i, also writes the terms row j adds for the pair (each
+    computed with row j's operands in row j's order, so bitwise what row j would compute:
+    coef, the v_sig and the viscous heating are symmetric in i, j) at row j's entry tr[p],
+    and row j adds them there in its own sequence.  Nearly half the work again."""
     n, dim = x.shape
     reuse = tr.shape[0] > 0
+    half = mir.shape[0] > 0          # callers pass it only single-threaded: rows in order
     iL = 1.0 / L
     sig = SIGMA[kid, dim - 1]
     ndw = np.empty(n)
@@ -263,11 +271,35 @@ def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, k
             j = indices[p]
             if j == i:
                 continue
+            if half and j < i:
+                # row j (done before this row) evaluated the pair: add its terms in order
+                if mir[p, 7] == 0.0:
+                    continue
+                d0, d1, d2 = _sep(x, i, j, L, iL, per, dim)
+                coef = mir[p, 0]
+                su += mir[p, 1]
+                sv -= mir[p, 4]
+                sn += mir[p, 5]
+                vs = mir[p, 6]
+                if vs > vmax:
+                    vmax = vs
+                if mir[p, 9] > 0.0:
+                    su += mir[p, 2]
+                if alpha_u > 0.0:
+                    su += mir[p, 3]
+                if alpha_y > 0.0:
+                    sy += mir[p, 8]
+                f0 -= coef * d0
+                f1 -= coef * d1
+                f2 -= coef * d2
+                continue
             d0, d1, d2 = _sep(x, i, j, L, iL, per, dim)
             r2 = d0 * d0 + d1 * d1 + d2 * d2
             Hj = H[j]
             hm = Hi if Hi > Hj else Hj
             if r2 >= hm * hm or r2 == 0.0:
+                if half:
+                    mir[tr[p], 7] = 0.0
                 continue
             r = np.sqrt(r2)
             ir = 1.0 / r
@@ -306,16 +338,37 @@ def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, k
                     Pi = -0.5 * (0.5 * (alpha[i] + alpha[j])) * vs * w * irb
                     mm = m[i] * m[j] * Pi
                     coef += mm * sbar
-                    su += 0.5 * mm * sbar * vd
+                    hv = 0.5 * mm * sbar * vd           # viscous heating, symmetric in i, j
+                    su += hv
+                    if half:
+                        mir[tr[p], 2] = hv
                 if alpha_u > 0.0:
                     vsu = np.sqrt(abs(P[i] - P[j]) * irb)
                     su += 0.5 * alpha_u * m[i] * m[j] * vsu * (u[i] - u[j]) * irb * sbar * r
+                    if half:        # row j's term, in row j's operand order
+                        mir[tr[p], 3] = (0.5 * alpha_u * m[j] * m[i] * vsu * (u[j] - u[i]) * irb
+                                         * sbar * r)
             if alpha_y > 0.0:
                 # v^y_sig = cbar |y_i - y_j| / ybar: the flux is quadratic in the jump, so it
                 # vanishes like h^2 where y is smooth and acts O(1) at a discontinuity
                 sbar = 0.5 * (si + sj)
                 dyr = 2.0 * (y[i] - y[j]) / (y[i] + y[j])
                 sy += 0.25 * alpha_y * (c[i] + c[j]) * abs(dyr) * Z[j] * dyr * sbar * r
+                if half:
+                    dyj = 2.0 * (y[j] - y[i]) / (y[j] + y[i])
+                    mir[tr[p], 8] = (0.25 * alpha_y * (c[j] + c[i]) * abs(dyj) * Z[i] * dyj * sbar
+                                     * r)
+            if half:
+                # row j's terms of this pair, with row j's operands in row j's order
+                q = tr[p]
+                zj = Z[i] - Zt[i] * g[j]
+                mir[q, 0] = coef
+                mir[q, 1] = fj * sj * vd
+                mir[q, 4] = zj * sj * vd
+                mir[q, 5] = Zt[i] * sj * vd
+                mir[q, 6] = vs
+                mir[q, 7] = 1.0
+                mir[q, 9] = 1.0 if w < 0.0 else 0.0
             f0 -= coef * d0
             f1 -= coef * d1
             f2 -= coef * d2
@@ -334,6 +387,15 @@ def _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, indptr, indices, L, per, k
 
 _NONE = np.empty(0)
 _NO_TR = np.empty(0, dtype=np.int64)
+_NO_MIR = np.empty((0, 10))
+_MIR = [np.empty((0, 10))]
+
+
+def pair_scratch(npairs):
+    """The (npairs, 10) buffer of the single-threaded force pass (grown, never shrunk)."""
+    if _MIR[0].shape[0] < npairs:
+        _MIR[0] = np.empty((int(1.25 * npairs) + 16, 10))
+    return _MIR[0][:npairs]
 
 
 def _box_arrays(box, dim):
@@ -443,8 +505,10 @@ def forces(x, v, m, u, H, Z, Zt, g, y, P, rho, c, alpha, pairs, box, kid, beta=2
     elif dw.shape != (pairs.indices.shape[0],):
         raise ValueError(f"forces: dw has shape {dw.shape}, not one entry per pair "
                          f"({pairs.indices.shape[0]}); pass the dw of density_sums on this list")
+    mir = pair_scratch(tr.shape[0]) if tr.shape[0] and numba.get_num_threads() == 1 else _NO_MIR
     _force(x, v, m, u, H, Z, Zt, g, A, rho, c, alpha, pairs.indptr, pairs.indices, L, per, kid,
-           float(beta), float(alpha_u), P, F, dU, sv, vsig, dyt, y, float(alpha_y), dY, dw, tr)
+           float(beta), float(alpha_u), P, F, dU, sv, vsig, dyt, y, float(alpha_y), dY, dw, tr,
+           mir)
     dV = sv * Z / (y * y)
     return F, dU, dV, vsig, dyt
 
