@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import time
 import warnings
-import numba
 import numpy as np
 
 from meshless import kernels as _kernels

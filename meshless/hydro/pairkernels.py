@@ -21,7 +21,6 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from meshless.kernels import SIGMA, shape  # numba kernel shapes w(q), w'(q)
 from meshless.neighbors import _powd, _sep, _solve_h, _vdiff  # noqa: F401 (re-exported)
 
 #: below this many particles the numba kernels run on one thread: a parallel region costs
