@@ -29,7 +29,11 @@ from meshless.testing.asserts import (Order, assert_antisymmetric_pairwise, asse
                                       assert_linear_gradient, assert_order,
                                       assert_partition_of_unity, assert_reproduces_polynomials,
                                       convergence_order)
+from meshless.testing.runs import (assert_engines_agree, assert_galilean_invariant,
+                                   assert_restart_bitwise, assert_uniform_state_stays_uniform,
+                                   uniform_problem)
 
 __all__ = ["assert_reproduces_polynomials", "assert_partition_of_unity", "assert_linear_gradient",
            "assert_conserves", "assert_antisymmetric_pairwise", "convergence_order", "Order",
-           "assert_order"]
+           "assert_order", "assert_galilean_invariant", "assert_uniform_state_stays_uniform",
+           "assert_restart_bitwise", "assert_engines_agree", "uniform_problem"]
