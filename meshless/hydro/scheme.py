@@ -44,7 +44,8 @@ class Scheme:
     :mod:`meshless.hydro.eos` works; False: ideal gas only), ``uses_viscosity`` (False: the
     scheme ignores ``av``, e.g. a Riemann solver dissipates instead), ``conductivity``;
     ``default_neighbours`` / ``default_kernel`` override the engine's defaults per scheme;
-    ``defaults`` lists the scheme's parameters and their default values.
+    ``defaults`` lists the scheme's parameters and their default values; ``claims`` the
+    properties of :data:`meshless.testing.PROPERTIES` the scheme claims (a frozenset of names).
     """
 
     name = "scheme"
@@ -57,6 +58,7 @@ class Scheme:
     default_neighbours: dict | None = None
     default_kernel: str | None = None
     defaults: dict = {}
+    claims: frozenset = frozenset()
 
     def __init__(self, **params):
         unknown = set(params) - set(self.defaults)

@@ -212,6 +212,7 @@ class EFG(Scheme):
     """
 
     name = "efg"
+    claims = frozenset({"momentum", "mass", "energy", "energy_identity", "uniform", "contact", "restart", "errors"})
     adaptive_h = False
     evolves_volume = True
     general_eos = True          # p and c from sim.eos; the energy identity holds for any p(rho, u)

@@ -563,6 +563,7 @@ class MFM(Scheme):
     """
 
     name = "mfm"
+    claims = frozenset({"momentum", "mass", "energy", "energy_identity", "uniform", "galilean", "soundwave_1d", "soundwave_2d", "contact", "restart", "errors"})
     adaptive_h = True
     #: the engine's artificial viscosity (``av``) does not act on this scheme
     uses_viscosity = False

@@ -35,6 +35,7 @@ class ZYScheme(Scheme):
     :mod:`meshless.hydro.sph.volume_element`."""
 
     name = "zy"
+    claims = frozenset({"momentum", "mass", "energy", "energy_identity", "uniform", "galilean", "restart", "errors"})
 
     def weights(self, sim, u):
         return sim.state.m
@@ -95,6 +96,7 @@ class SSPH(ZYScheme):
     """Standard density-energy SPH with grad-h terms (Springel & Hernquist 2002 sec. 2)."""
 
     name = "ssph"
+    claims = ZYScheme.claims | {"engines"}
 
 
 @register
@@ -106,6 +108,7 @@ class SSPHAC(ZYScheme):
     """
 
     name = "ssph-ac"
+    claims = ZYScheme.claims | {"contact", "engines"}
     defaults = {"alpha_u": 1.0}
 
     def __init__(self, **params):
@@ -120,6 +123,7 @@ class DISPH(ZYScheme):
     """Density-independent SPH: Z = (gamma - 1) m u, y = p (Saitoh & Makino 2013 eq. 4-5, talk eq. 5)."""
 
     name = "disph"
+    claims = ZYScheme.claims | {"contact", "engines"}
 
     def weights(self, sim, u):
         return (sim.gamma - 1.0) * sim.state.m * u      # = (p + pressure_shift) V
@@ -146,6 +150,7 @@ class YDISPH(ZYScheme):
     """
 
     name = "ydisph"
+    claims = ZYScheme.claims | {"contact"}
     defaults = {"alpha": 0.5, "relax": 1.0, "tol": 1e-10, "max_iter": 500}
 
     def setup(self, sim):
@@ -203,6 +208,7 @@ class VE(ZYScheme):
     """
 
     name = "ve"
+    claims = ZYScheme.claims
     evolves_volume = True
     defaults = {"v_init": "shepard"}
 
@@ -267,6 +273,7 @@ class SPSPH(ZYScheme):
     """
 
     name = "spsph"
+    claims = ZYScheme.claims | {"contact"}
     evolved = ("spsph_y",)
     defaults = {"z": "volume", "alpha_y": 1.0, "y_init": "auto"}
 
