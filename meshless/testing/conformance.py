@@ -325,28 +325,28 @@ def _contact(ctx):
 
 def _restart(ctx):
     from meshless import problems
-    from meshless.testing.runs import assert_restart_bitwise
+    from meshless.testing.runs import restart_difference
     prob = problems.get("soundwave", dim=1, n=32)
-    try:
-        steps = assert_restart_bitwise(prob, ctx.scheme, t_end=0.1, **ctx.run_kw)
-    except AssertionError as exc:
-        return False, 1.0, str(exc).splitlines()[1].strip()
-    return True, 0.0, f"{steps} steps bitwise"
+    diff, steps, k = restart_difference(prob, ctx.scheme, t_end=0.1, **ctx.run_kw)
+    if diff is None:
+        return True, 0.0, f"{steps} steps bitwise (restarted at step {k})"
+    name, size, i, count = diff
+    return False, size, f"{name} differs (particle {i}, {count} differ; restarted at step {k})"
 
 
 def _engines(ctx):
     from meshless import problems
     from meshless.hydro import Simulation, steploop
-    from meshless.testing.runs import assert_engines_agree
+    from meshless.testing.runs import engines_difference
     prob = problems.get("sod", n=100)
     why = steploop.unsupported(Simulation(prob, _fresh(ctx.scheme), **ctx.run_kw))
     if why is not None:
         return None, None, f"no compiled step loop: {why}"
-    try:
-        steps = assert_engines_agree(prob, ctx.scheme, t_end=0.02, **ctx.run_kw)
-    except AssertionError as exc:
-        return False, 1.0, str(exc).splitlines()[1].strip()
-    return True, 0.0, f"{steps} steps bitwise"
+    diff, steps = engines_difference(prob, ctx.scheme, t_end=0.02, **ctx.run_kw)
+    if diff is None:
+        return True, 0.0, f"{steps} steps bitwise"
+    name, size, i, count = diff
+    return False, size, f"{name} differs (particle {i}, {count} differ)"
 
 
 def _with(prob, **changes):

@@ -28,7 +28,8 @@ import numpy as np
 from meshless.testing._report import fail, fmt
 
 __all__ = ["assert_galilean_invariant", "assert_uniform_state_stays_uniform",
-           "assert_restart_bitwise", "assert_engines_agree", "uniform_problem", "scheme_object"]
+           "assert_restart_bitwise", "assert_engines_agree", "uniform_problem", "scheme_object",
+           "restart_difference", "engines_difference"]
 
 #: the state arrays compared bitwise by the reproducibility helpers
 COMPARED = ("x", "v", "u", "H", "rho", "p", "Z", "y", "V", "alpha_visc", "a", "du")
@@ -217,6 +218,31 @@ def _first_difference(a, b, keys):
     return None
 
 
+def restart_difference(problem, scheme, fraction=0.5, tmpdir=None, **run_kw):
+    """(first difference or None, whole-run steps, interrupted at step) of the restart check
+    of :func:`assert_restart_bitwise`; a difference is (field, max |difference|, particle,
+    number of particles that differ)."""
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"fraction={fraction!r} must be in (0, 1)")
+    with tempfile.TemporaryDirectory() as tmp:
+        d = pathlib.Path(tmpdir if tmpdir is not None else tmp)
+        full = _run(problem, scheme, checkpoint=d / "full.npz", **run_kw)
+        k = max(1, int(full.steps * fraction))
+        if k >= full.steps:
+            raise ValueError(f"the run takes {full.steps} step(s): too few to interrupt; give a "
+                             "longer t_end")
+        _run(problem, scheme, checkpoint=d / "part.npz", max_steps=k, **run_kw)
+        rest = _run(problem, scheme, restart=d / "part.npz", **run_kw)
+    diff = _first_difference(full.state, rest.state, COMPARED)
+    if diff is None and not np.array_equal(full.log["energy"], rest.log["energy"]):
+        e1, e2 = full.log["energy"], rest.log["energy"]
+        j = int(np.flatnonzero(e1 != e2)[0]) if e1.shape == e2.shape else -1
+        diff = ("log energy", float(np.max(np.abs(e1 - e2))) if j >= 0 else np.inf, j, 0)
+    if diff is None and rest.steps != full.steps:
+        diff = ("steps", float(abs(rest.steps - full.steps)), -1, 0)
+    return diff, int(full.steps), k
+
+
 def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, **run_kw):
     """A run stopped part way, checkpointed and restarted is bit for bit the whole run.
 
@@ -241,34 +267,29 @@ def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, **run_kw)
     >>> assert_restart_bitwise(wave, "ssph", t_end=0.1)
     11
     """
-    if not 0.0 < fraction < 1.0:
-        raise ValueError(f"fraction={fraction!r} must be in (0, 1)")
-    with tempfile.TemporaryDirectory() as tmp:
-        d = pathlib.Path(tmpdir if tmpdir is not None else tmp)
-        full = _run(problem, scheme, checkpoint=d / "full.npz", **run_kw)
-        k = max(1, int(full.steps * fraction))
-        if k >= full.steps:
-            raise ValueError(f"the run takes {full.steps} step(s): too few to interrupt; give a "
-                             "longer t_end")
-        _run(problem, scheme, checkpoint=d / "part.npz", max_steps=k, **run_kw)
-        rest = _run(problem, scheme, restart=d / "part.npz", **run_kw)
-    diff = _first_difference(full.state, rest.state, COMPARED)
-    if diff is None and not np.array_equal(full.log["energy"], rest.log["energy"]):
-        e1, e2 = full.log["energy"], rest.log["energy"]
-        j = int(np.flatnonzero(e1 != e2)[0]) if e1.shape == e2.shape else -1
-        diff = ("log energy", float(np.max(np.abs(e1 - e2))) if j >= 0 else np.inf, j, 0)
-    if diff is not None or rest.steps != full.steps:
-        k_name, size, i, count = diff or ("steps", abs(rest.steps - full.steps), -1, 0)
+    diff, steps, k = restart_difference(problem, scheme, fraction, tmpdir, **run_kw)
+    if diff is not None:
+        k_name, size, i, count = diff
         fail(f"scheme {_name(scheme)!r}: the restarted run is not bitwise the uninterrupted run "
-             f"(stopped at step {k} of {full.steps})",
+             f"(stopped at step {k} of {steps})",
              f"{k_name} differs by up to {fmt(size)} (particle {i}, {count} differ)",
              "0 (bitwise)",
              "everything a step reads must be in the checkpoint: draw random numbers from a "
              "numpy.random.Generator kept in state.extra, not the global numpy.random; keep "
              "per-scheme history in state.extra (not on the scheme object); rebuild caches "
-             "in setup() when sim.restarted",
-             steps=f"{full.steps} (whole) and {rest.steps} (restarted)")
-    return int(full.steps)
+             "in setup() when sim.restarted")
+    return steps
+
+
+def engines_difference(problem, scheme, **run_kw):
+    """(first difference or None, steps) between the compiled and the Python engine (see
+    :func:`assert_engines_agree`)."""
+    compiled = _run(problem, scheme, engine="compiled", **run_kw)
+    python = _run(problem, scheme, engine="python", **run_kw)
+    diff = _first_difference(compiled.state, python.state, COMPARED)
+    if diff is None and compiled.steps != python.steps:
+        diff = ("steps", float(abs(compiled.steps - python.steps)), -1, 0)
+    return diff, int(compiled.steps)
 
 
 def assert_engines_agree(problem, scheme, **run_kw):
@@ -288,15 +309,13 @@ def assert_engines_agree(problem, scheme, **run_kw):
     >>> assert_engines_agree(sod, "disph", t_end=0.02) > 10
     True
     """
-    compiled = _run(problem, scheme, engine="compiled", **run_kw)
-    python = _run(problem, scheme, engine="python", **run_kw)
-    diff = _first_difference(compiled.state, python.state, COMPARED)
-    if diff is not None or compiled.steps != python.steps:
-        k_name, size, i, count = diff or ("steps", abs(compiled.steps - python.steps), -1, 0)
+    diff, steps = engines_difference(problem, scheme, **run_kw)
+    if diff is not None:
+        k_name, size, i, count = diff
         fail(f"scheme {_name(scheme)!r}: the compiled step loop and the Python step differ",
              f"{k_name} differs by up to {fmt(size)} (particle {i}, {count} differ)",
              "0 (bitwise)",
              "the two engines must call the same hooks in the same operand order: a changed "
              "equation in one copy only, or a sum reordered (pairs in another order)",
-             steps=f"{compiled.steps} (compiled) and {python.steps} (python)")
-    return int(compiled.steps)
+             steps=str(steps))
+    return steps
