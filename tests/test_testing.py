@@ -184,7 +184,7 @@ def test_pair_force_with_one_sign_flipped_fails_antisymmetry_and_conservation():
 
 
 def test_conserves_on_a_hydro_run_and_its_messages():
-    from meshless.testing.conformance import AV, flow_problem
+    from meshless.testing.suite import AV, flow_problem
     prob = flow_problem(8)
     res = hydro.run(prob, scheme="ssph", dt=2e-3, t_end=0.04, av=AV, progress=False)
     d = testing.assert_conserves(res, momentum=1e-12, energy=1e-4, mass=0.0, initial=prob)
@@ -297,7 +297,7 @@ def test_engines_agree_and_a_python_step_one_ulp_off_fails(monkeypatch):
 
 
 # ------------------------------------------------------------------ doctests, imports
-@pytest.mark.parametrize("module", ["asserts", "runs", "conformance", "_report"])
+@pytest.mark.parametrize("module", ["asserts", "runs", "suite", "_report"])
 def test_doctests(module):
     import importlib
     mod = importlib.import_module(f"meshless.testing.{module}")
@@ -317,7 +317,7 @@ def test_imports_without_pytest():
     """Installing without the test extra still imports meshless.testing (pytest only in the
     plugin module)."""
     code = ("import sys; sys.modules['pytest'] = None\n"
-            "import meshless.testing, meshless.testing.conformance, meshless.testing.runs\n"
+            "import meshless.testing, meshless.testing.suite, meshless.testing.runs\n"
             "try:\n    import meshless.testing.plugin\nexcept ImportError:\n    print('plugin"
             " needs pytest')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

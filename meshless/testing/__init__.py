@@ -10,6 +10,7 @@ suite any hydro scheme can be held to::
     print(table)                                # property, claimed, passed, measured, bound
     table.assert_claims()                       # fails naming every claimed property that failed
 
+The suite lives in :mod:`meshless.testing.suite` (properties, sizes, the table).
 ``pytest --meshless-scheme mypackage.module:MyScheme`` runs the conformance suite on a scheme,
 one test id per property (the plugin, :mod:`meshless.testing.plugin`, is the only module here
 that imports pytest). docs/testing-your-scheme.md is the worked example.
@@ -29,6 +30,7 @@ from meshless.testing.asserts import (Order, assert_antisymmetric_pairwise, asse
                                       assert_linear_gradient, assert_order,
                                       assert_partition_of_unity, assert_reproduces_polynomials,
                                       convergence_order)
+from meshless.testing.suite import PROPERTIES, SIZES, Row, Table, conformance
 from meshless.testing.runs import (assert_engines_agree, assert_galilean_invariant,
                                    assert_restart_bitwise, assert_uniform_state_stays_uniform,
                                    uniform_problem)
@@ -36,4 +38,5 @@ from meshless.testing.runs import (assert_engines_agree, assert_galilean_invaria
 __all__ = ["assert_reproduces_polynomials", "assert_partition_of_unity", "assert_linear_gradient",
            "assert_conserves", "assert_antisymmetric_pairwise", "convergence_order", "Order",
            "assert_order", "assert_galilean_invariant", "assert_uniform_state_stays_uniform",
-           "assert_restart_bitwise", "assert_engines_agree", "uniform_problem"]
+           "assert_restart_bitwise", "assert_engines_agree", "uniform_problem", "conformance",
+           "PROPERTIES", "SIZES", "Table", "Row"]

@@ -4,7 +4,7 @@ Registered through the ``pytest11`` entry point (pyproject.toml), so it is activ
 meshless is installed. The only module of :mod:`meshless.testing` that imports pytest.
 
 ``pytest --meshless-scheme mypackage.module:MyScheme`` (or a name of ``hydro.SCHEMES``; the
-option repeats) runs the conformance suite of :mod:`meshless.testing.conformance` on that
+option repeats) runs the conformance suite of :mod:`meshless.testing.suite` on that
 scheme from any folder, with no test file of the user's: one test id per property,
 ``test_meshless_conformance[<scheme>:<property>]``. A claimed property fails when its
 measurement misses the bound; an unclaimed one is skipped with its measured value as the reason
@@ -91,7 +91,7 @@ def pytest_generate_tests(metafunc):
             getattr(metafunc, "_meshless_done", False):
         return                  # (called as the plugin's hook and as the test module's)
     metafunc._meshless_done = True
-    from meshless.testing.conformance import PROPERTIES
+    from meshless.testing.suite import PROPERTIES
     schemes = getattr(metafunc.config, "_meshless_schemes", [])
     params, ids = [], []
     for spec, obj in schemes:
@@ -104,7 +104,7 @@ def pytest_generate_tests(metafunc):
 def test_meshless_conformance(meshless_case, request):
     """One property of one scheme (see the module docstring)."""
     from meshless.testing._report import fmt
-    from meshless.testing.conformance import check_property
+    from meshless.testing.suite import check_property
 
     spec, obj, name = meshless_case
     cache = request.config._meshless_cache.setdefault(spec, {})
@@ -140,7 +140,7 @@ def problem():
             from meshless.testing.runs import uniform_problem
             return uniform_problem(**params)
         if name == "random-flow":
-            from meshless.testing.conformance import flow_problem
+            from meshless.testing.suite import flow_problem
             return flow_problem(**params)
         from meshless import problems
         return problems.get(name, **params)

@@ -1,4 +1,4 @@
-"""The scheme conformance suite: one call runs the properties every hydro scheme should declare.
+"""The scheme conformance suite (``meshless.testing.conformance``): one call runs the properties every hydro scheme should declare.
 
 ``conformance(scheme)`` (a name of ``hydro.SCHEMES``, a Scheme class or instance) measures each
 property of :data:`PROPERTIES` and returns a :class:`Table`: one row per property with whether

@@ -1,0 +1,149 @@
+"""The conformance table of every scheme in hydro.SCHEMES, pinned (issue 21, "must show").
+
+``meshless.testing.conformance(scheme, size="ci")`` for the eight schemes: which properties
+each passes (exactly the pinned set), every claim holds, and the measured numbers:
+round-off quantities as bounds, orders within 0.05, blips within 5% (the runs are
+deterministic: fixed steps or CFL steps from fixed initial conditions, no round-off-seeded
+instability over these short times).
+
+What the table says (measured, CI sizes):
+
+* every scheme conserves momentum to round-off (<= 1e-16 relative) and the masses bitwise; mfm
+  and efg as exactly as the SPH family;
+* the SPH family fails linear consistency: the pressure force on a lattice jittered by 0.1
+  spacings diverges as h -> 0 at a fixed neighbour number (order -0.86 .. -0.93). So does mfm
+  (-0.94: its effective faces do not sum to zero on an irregular set, although its gradient
+  estimator is exact for linear fields); efg's error is bounded (6e-2) but does not converge
+  (order 0.10);
+* sound-wave order: mfm 1.92 (1D), 1.86 (2D); the SPH family ~0.9-1.0 in 1D and 0.5-0.6 in 2D
+  (the constant alpha = 1 viscosity; stalling at a fixed neighbour number), efg 0.93 / 0.76;
+* contact blip (1D, contrast 4, n = 60, t = 0.25): ssph 0.49 and ve 0.77 fail the 0.2 bound,
+  the others pass (efg 0 exactly: its nodes carry u and the pressure is uniform);
+* efg is not Galilean invariant in its default 2D frame (operators frozen for 10 steps):
+  the boosted run differs by 1.1e-2 (v relative), against 6e-15 with ``rebuild_every=0``;
+* energy: second order in dt (log2 ratio 1.9-2.1) for all but efg, which conserves total
+  energy to round-off (3.8e-15);
+* restart bitwise for all; the compiled step loop bitwise the Python step for ssph, ssph-ac,
+  disph (n/a for the others); every bad input a ValueError naming the value.
+"""
+import numpy as np
+import pytest
+
+from meshless.hydro import SCHEMES
+from meshless.testing import conformance
+from meshless.testing.suite import BAD_INPUTS, PROPERTIES
+
+#: measured at size "ci": property -> value (round-off rows: None, checked as bounds below)
+PINNED = {
+    "ssph": dict(energy=2.044, linear_consistency=-0.8621, soundwave_1d=0.9332,
+                 soundwave_2d=0.526, contact=0.4924),
+    "ssph-ac": dict(energy=2.049, linear_consistency=-0.8621, soundwave_1d=0.9332,
+                    soundwave_2d=0.5261, contact=0.1779),
+    "disph": dict(energy=2.064, linear_consistency=-0.8821, soundwave_1d=0.9842,
+                  soundwave_2d=0.6029, contact=0.09234),
+    "ydisph": dict(energy=2.013, linear_consistency=-0.9287, soundwave_1d=0.9211,
+                   soundwave_2d=0.5483, contact=0.107),
+    "ve": dict(energy=2.057, linear_consistency=-0.8634, soundwave_1d=0.8924,
+               soundwave_2d=0.5862, contact=0.7711),
+    "spsph": dict(energy=2.073, linear_consistency=-0.9102, soundwave_1d=0.9528,
+                  soundwave_2d=0.5902, contact=0.1195),
+    "efg": dict(galilean=0.01087, linear_consistency=0.1037, soundwave_1d=0.9277,
+                soundwave_2d=0.7636, contact=0.0),
+    "mfm": dict(energy=1.911, linear_consistency=-0.9394, soundwave_1d=1.921, soundwave_2d=1.861,
+                contact=0.1175),
+}
+#: the properties each scheme fails (every other one passes, or is n/a: engines)
+FAILS = {
+    "ssph": {"linear_consistency", "soundwave_1d", "soundwave_2d", "contact"},
+    "ssph-ac": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
+    "disph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
+    "ydisph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
+    "ve": {"linear_consistency", "soundwave_1d", "soundwave_2d", "contact"},
+    "spsph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
+    "efg": {"galilean", "linear_consistency", "soundwave_1d", "soundwave_2d"},
+    "mfm": {"linear_consistency"},
+}
+COMPILED = {"ssph", "ssph-ac", "disph"}
+ORDERS = ("energy", "linear_consistency", "soundwave_1d", "soundwave_2d")
+
+
+def check_table(scheme):
+    t = conformance(scheme, size="ci")
+    print(t)
+    assert [r.property for r in t.rows] == list(PROPERTIES)
+    t.assert_claims()
+    assert t.failed == FAILS[scheme]
+    na = {r.property for r in t.rows if r.passed is None}
+    assert na == (set() if scheme in COMPILED else {"engines"})
+    # conservation to round-off, masses bitwise, for every scheme (mfm, efg included)
+    assert t["momentum"].measured < 2e-16 and t["mass"].measured == 0.0
+    assert t["energy_identity"].measured < 1e-13 and t["uniform"].measured < 1e-14
+    assert t["restart"].measured == 0.0
+    if scheme in COMPILED:
+        assert t["engines"].measured == 0.0
+    if scheme != "efg":
+        assert t["galilean"].measured < 1e-14
+    else:
+        assert t["energy"].measured < 1e-14          # exact to round-off, not an order
+    for name, want in PINNED[scheme].items():
+        got = t[name].measured
+        if name in ORDERS or name == "galilean":
+            tol = 0.05 if name in ORDERS else 0.05 * want
+            assert got == pytest.approx(want, abs=tol), (name, got, want)
+        else:
+            assert got == pytest.approx(want, rel=0.05, abs=1e-12), (name, got, want)
+    for name in BAD_INPUTS:
+        assert t[f"error:{name}"].passed, t[f"error:{name}"]
+    return t
+
+
+def test_every_scheme_is_pinned():
+    assert set(PINNED) == set(FAILS) == set(SCHEMES)
+
+
+@pytest.mark.parametrize("scheme", ["ssph", "mfm"])
+def test_conformance_table(scheme):
+    check_table(scheme)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", [s for s in SCHEMES if s not in ("ssph", "mfm")])
+def test_conformance_table_slow(scheme):
+    check_table(scheme)
+
+
+def test_claims_are_known_properties_and_unknown_claims_rejected():
+    from meshless.hydro.sph import SSPH
+    names = {p.claim or p.name for p in PROPERTIES.values()}
+    for cls in SCHEMES.values():
+        assert cls.claims <= names, (cls.name, cls.claims - names)
+
+    class Boastful(SSPH):
+        name = "boastful"
+        claims = frozenset({"momentum", "exactness"})
+    with pytest.raises(ValueError, match=r"claims unknown properties \['exactness'\]"):
+        conformance(Boastful, properties=["momentum"])
+
+
+def test_table_api_and_failing_claim_message():
+    from meshless.hydro.sph import SSPH
+
+    class Claims(SSPH):
+        name = "ssph-claiming-contact"
+        claims = SSPH.claims | {"contact"}
+    t = conformance(Claims, properties=["mass", "contact", "engines"])
+    assert t.scheme == "ssph-claiming-contact" and t.claimed == {"mass", "contact", "engines"}
+    assert t.failed == {"contact"} and "mass" in t.passed
+    assert t["engines"].passed is None and t["engines"].ok     # a subclass takes the Python step
+    with pytest.raises(AssertionError, match=r"fails 1 claimed property:\n contact: measured "
+                                             r"0\.49\d\d, bound <= 0\.2"):
+        t.assert_claims()
+    md = t.markdown()
+    assert "| contact | yes | **no** | 0.49" in md and "| engines | no | n/a |" in md
+    rows = t.as_dicts()
+    assert rows[1]["property"] == "contact" and rows[1]["passed"] is False
+    with pytest.raises(ValueError, match="unknown property"):
+        conformance("ssph", properties=["speed"])
+    with pytest.raises(ValueError, match="size"):
+        conformance("ssph", size="huge", properties=["mass"])
+    assert np.isfinite(t.seconds)
