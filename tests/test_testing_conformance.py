@@ -139,7 +139,7 @@ def test_table_api_and_failing_claim_message():
                                              r"0\.49\d\d, bound <= 0\.2"):
         t.assert_claims()
     md = t.markdown()
-    assert "| contact | yes | **no** | 0.49" in md and "| engines | no | n/a |" in md
+    assert "| contact | yes | **no** | 0.49" in md and "| engines | yes | n/a | - |" in md
     rows = t.as_dicts()
     assert rows[1]["property"] == "contact" and rows[1]["passed"] is False
     with pytest.raises(ValueError, match="unknown property"):

@@ -129,8 +129,9 @@ class Table:
                  "| property | claimed | passed | measured | bound |", "|---|---|---|---|---|"]
         for r in self.rows:
             p = "n/a" if r.passed is None else ("yes" if r.passed else "**no**")
-            lines.append(f"| {r.property} | {'yes' if r.claimed else 'no'} | {p} | "
-                         f"{fmt(r.measured)} | {r.bound} |")
+            m = "-" if r.measured is None else fmt(r.measured)
+            lines.append(f"| {r.property} | {'yes' if r.claimed else 'no'} | {p} | {m} | "
+                         f"{r.bound} |")
         return "\n".join(lines)
 
     __str__ = markdown
