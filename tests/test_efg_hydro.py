@@ -26,7 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from meshless import hydro, problems
+from meshless import hydro, problems, testing
 from meshless.geometry import Box
 from meshless.hydro.efg import cells as efg_cells
 from meshless.hydro.efg.scheme import EFG, Operators
@@ -314,15 +314,9 @@ def test_square_exact_at_t2_updated():
 def test_restart_is_bitwise(tmp_path, dim, kw):
     prob = (lambda: problems.get("sod", n=40)) if dim == 1 else \
         (lambda: problems.get("sod", dim=2, n=24, n_cross=8))
-    args = dict(scheme="efg", progress=False, t_end=0.02 if dim == 2 else 0.04, **kw)
-    full = hydro.run(prob(), checkpoint=tmp_path / "a.npz", **args)
-    part = hydro.run(prob(), checkpoint=tmp_path / "b.npz", max_steps=full.steps // 2 + 1, **args)
-    assert part.t < full.t
-    rest = hydro.run(prob(), restart=tmp_path / "b.npz", **args)
-    assert rest.steps == full.steps and rest.t == full.t
-    for k in ("x", "v", "u", "V", "H", "rho", "p", "a", "du"):
-        assert np.array_equal(getattr(rest.state, k), getattr(full.state, k)), k
-    assert np.array_equal(rest.log["energy"], full.log["energy"])
+    # every state array and the energy log bitwise (meshless.testing.assert_restart_bitwise)
+    testing.assert_restart_bitwise(prob(), EFG(**kw), tmpdir=tmp_path, stop=lambda n: n // 2 + 1,
+                                   t_end=0.02 if dim == 2 else 0.04)
 
 
 # ---------------------------------------------------------------------------- Gresho

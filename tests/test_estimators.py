@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from meshless import estimators as E
-from meshless import kernels, neighbors, particles
+from meshless import kernels, neighbors, particles, testing
 from meshless.geometry import Box
 
 NGB = {1: 6, 2: 30, 3: 70}
@@ -30,7 +30,9 @@ def test_lanson_vila_exact_for_linear_fields(dim, n, seed):
     psi = E.partition_of_unity(pl, H)
     g = E.lanson_vila_gradient(pl, f, psi)
     assert g.shape == (n, dim)
-    assert np.abs(g - c).max() < 1e-12 * max(1.0, np.abs(c).max())
+    # three more random linear fields at once (meshless.testing.assert_linear_gradient)
+    testing.assert_linear_gradient(lambda f: E.lanson_vila_gradient(pl, f, psi), x, tol=1e-12,
+                                   seed=seed + 10)
 
 
 @pytest.mark.parametrize("dim, n", [(1, 200), (2, 1500), (3, 3000)])
@@ -39,8 +41,8 @@ def test_corrected_sph_gradient_exact_for_linear_fields(dim, n):
     f, c = linear(x, 4)
     m = np.full(n, 1.0 / n)
     rho = E.density(pl, m, H)
-    g = E.sph_gradient(pl, f, m / rho, H, form="corrected")
-    assert np.abs(g - c).max() < 1e-11
+    testing.assert_linear_gradient(lambda f: E.sph_gradient(pl, f, m / rho, H, form="corrected"),
+                                   x, tol=1e-11, seed=4)
     # ... while the uncorrected difference form is off by O(1) on a random set (it can fail)
     gd = E.sph_gradient(pl, f, m / rho, H, form="difference")
     inner = np.all((x > 0.25) & (x < 0.75), axis=1)
@@ -66,8 +68,7 @@ def test_several_fields_at_once():
 def test_partition_of_unity_sums_to_one(dim):
     x, H, pl = open_random(dim, {1: 100, 2: 800, 3: 2000}[dim], 7)
     psi, omega = E.partition_of_unity(pl, H, kernel="wendland_c4", return_omega=True)
-    s = np.bincount(pl.rows(), weights=psi, minlength=pl.n)
-    assert np.abs(s - 1.0).max() < 1e-14
+    testing.assert_partition_of_unity(psi, pl, tol=1e-14)
     np.testing.assert_allclose(E.volumes(pl, H, "wendland_c4"), 1.0 / omega, rtol=1e-15)
     # <f> = sum_j f_j psi_j reproduces constants exactly, and is not exact for a linear field
     assert np.abs(E.pou_value(pl, np.full(pl.n, 3.25), psi) - 3.25).max() < 1e-13

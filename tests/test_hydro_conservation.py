@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from meshless import testing
 from meshless.geometry import Box
 from meshless.hydro import SCHEMES, Simulation
 
@@ -40,12 +41,12 @@ def make(scheme, dim):
 
 
 def energy_error(sim, dt, steps):
-    e0 = sim.state.energy()
-    dev = 0.0
+    """max_k |E_k - E_0| / E_0 over ``steps`` fixed steps (meshless.testing.assert_conserves)."""
+    states = [sim.state.copy()]
     for _ in range(steps):
         sim.step(dt)
-        dev = max(dev, abs(sim.state.energy() - e0))
-    return dev / e0
+        states.append(sim.state.copy())
+    return testing.assert_conserves(states, energy=np.inf)["energy"]
 
 
 #: every scheme but efg, which needs a quasi-uniform node set (uniformly random points make its
@@ -71,11 +72,9 @@ def test_conservation(scheme, dim):
         off = Simulation(random_problem(dim, CASES[dim]["n"]), scheme, av=False,
                          **options(scheme, dim))
         assert np.linalg.norm(du_av - off.state.du) > 0.05 * np.linalg.norm(du_av)
-    p0 = st.momentum()
-    pscale = float(np.sum(st.m * np.linalg.norm(st.v, axis=1)))
+    initial = st.copy()
     err1 = energy_error(sim, dt, 100)
-    drift = np.max(np.abs(sim.state.momentum() - p0)) / pscale
-    assert drift < 1e-12, drift
+    drift = testing.assert_conserves([initial, sim.state], momentum=1e-12)["momentum"]
     err2 = energy_error(make(scheme, dim), dt / 2, 200)
     ratio = err1 / err2
     print(scheme, dim, "energy error ratio", ratio, "momentum drift", drift)
@@ -87,12 +86,11 @@ def test_time_dependent_viscosity_conserves():
     sim = Simulation(random_problem(2, 300), "disph", neighbours=32,
                      av={"switch": "mm97", "balsara": True})
     assert np.allclose(sim.state.alpha_visc, 0.1)
-    p0 = sim.state.momentum()
+    initial = sim.state.copy()
     for _ in range(50):
         sim.step(2e-3)
     assert sim.state.alpha_visc.max() > 0.2      # compressions raised alpha
     assert np.all(sim.state.alpha_visc <= 1.5)
     rate, scale = sim.rates_at()
     assert abs(rate) < 1e-12 * scale
-    pscale = float(np.sum(sim.state.m * np.linalg.norm(sim.state.v, axis=1)))
-    assert np.max(np.abs(sim.state.momentum() - p0)) < 1e-12 * pscale
+    testing.assert_conserves([initial, sim.state], momentum=1e-12)

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from meshless import hydro, io, problems
+from meshless import hydro, io, problems, testing
 from meshless.geometry import Box
 
 
@@ -33,17 +33,13 @@ def test_result_interface_and_snapshots():
 
 @pytest.mark.parametrize("scheme", ["ssph", "ydisph", "ve"])
 def test_restart_is_bitwise(tmp_path, scheme):
-    kw = dict(scheme=scheme, neighbours=20, progress=False, av={"switch": "mm97"})
-    full = hydro.run(random_problem(), checkpoint=tmp_path / "a.npz", **kw)
-    part = hydro.run(random_problem(), checkpoint=tmp_path / "b.npz", max_steps=full.steps // 2, **kw)
-    assert part.t < full.t
-    rest = hydro.run(random_problem(), restart=tmp_path / "b.npz", **kw)
-    assert rest.steps == full.steps and rest.t == full.t
-    for k in ("x", "v", "u", "H", "rho", "p", "Z", "y", "V", "alpha_visc", "a", "du"):
-        assert np.array_equal(getattr(rest.state, k), getattr(full.state, k)), k
-    assert np.array_equal(rest.log["energy"], full.log["energy"])
+    # x, v, u, H, rho, p, Z, y, V, alpha_visc, a, du and the energy log, bitwise, after a
+    # restart at half the steps (meshless.testing.assert_restart_bitwise)
+    kw = dict(neighbours=20, av={"switch": "mm97"})
+    testing.assert_restart_bitwise(random_problem(), scheme, tmpdir=tmp_path, **kw)
     with pytest.raises(ValueError, match="different run"):
-        hydro.run(random_problem(), restart=tmp_path / "b.npz", **{**kw, "neighbours": 22})
+        hydro.run(random_problem(), restart=tmp_path / "part.npz", scheme=scheme, progress=False,
+                  **{**kw, "neighbours": 22})
 
 
 def test_time_step_collapse_names_the_particle():

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 import pytest
 
-from meshless import hydro, neighbors, particles, problems
+from meshless import hydro, neighbors, particles, problems, testing
 from meshless.estimators import lanson_vila_gradient, partition_of_unity
 from meshless.geometry import Box
 from meshless.hydro import SCHEMES, Simulation
@@ -28,7 +28,7 @@ from meshless.hydro.mfm import riemann as hllc, scheme as mfm
 from meshless.hydro.integrate import threads_for
 from meshless.reference import riemann
 
-from test_hydro_conservation import random_problem
+from test_hydro_conservation import energy_error, random_problem
 
 
 # ------------------------------------------------------------------ Riemann star states
@@ -64,15 +64,6 @@ def test_hllc_star_is_consistent_and_mirror_symmetric():
 CASES = {2: dict(n=200, dt=2e-3), 3: dict(n=300, dt=2e-3)}
 
 
-def _energy_error(sim, dt, steps):
-    e0 = sim.state.energy()
-    dev = 0.0
-    for _ in range(steps):
-        sim.step(dt)
-        dev = max(dev, abs(sim.state.energy() - e0))
-    return dev / e0
-
-
 @pytest.mark.parametrize("dim", [2, 3])
 def test_conservation(dim):
     c = CASES[dim]
@@ -82,15 +73,13 @@ def test_conservation(dim):
     # semi-discrete identity: sum_i m_i (v_i . a_i + du_i/dt) = -sum_ij F_E,ij = 0
     rate, scale = sim.rates_at()
     assert scale > 0 and abs(rate) < 1e-13 * scale, (rate, scale)
-    p0 = st.momentum()
-    pscale = float(np.sum(st.m * np.linalg.norm(st.v, axis=1)))
-    err1 = _energy_error(sim, c["dt"], 100)
-    drift = np.max(np.abs(sim.state.momentum() - p0)) / pscale
-    assert drift <= 1e-13, drift
-    assert np.array_equal(sim.state.m, m0)             # finite mass: no mass ever moves
+    initial = st.copy()
+    err1 = energy_error(sim, c["dt"], 100)
+    # finite mass: no mass ever moves (bitwise)
+    drift = testing.assert_conserves([initial, sim.state], momentum=1e-13, mass=0.0)["momentum"]
     # the random flow is violent enough to use the Riemann solver's dissipation
     assert sim.state.thermal_energy() > np.sum(m0 * random_problem(dim, c["n"]).u) + 1e-4
-    err2 = _energy_error(Simulation(random_problem(dim, c["n"]), "mfm"), c["dt"] / 2, 200)
+    err2 = energy_error(Simulation(random_problem(dim, c["n"]), "mfm"), c["dt"] / 2, 200)
     ratio = err1 / err2
     print(f"mfm {dim}D: momentum drift {drift:.2e}, energy error {err1:.3e} / {err2:.3e} "
           f"= {ratio:.2f}")
@@ -157,7 +146,8 @@ def wave_errors(scheme, dim, sizes, **kw):
 
 
 def order(sizes, errs):
-    return -np.polyfit(np.log(sizes), np.log(errs), 1)[0]
+    """Least-squares order of errs against h = 1/n (meshless.testing.convergence_order)."""
+    return testing.convergence_order(sizes, errs).order
 
 
 def test_soundwave_second_order_1d():

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from meshless import hydro
+from meshless import hydro, testing
 from meshless.geometry import Box
 from meshless.hydro import Simulation
 
@@ -104,13 +104,10 @@ def test_momentum_conserved_with_mass_defined_h(scheme):
     prob.m = (1.0 + rng.random(200)) / 200
     kw = {"tol": 1e-12} if scheme == "ydisph" else {}
     sim = Simulation(prob, scheme, neighbours=32, h_from="mass", av={"balsara": True}, **kw)
-    st = sim.state
-    p0 = st.momentum()
-    pscale = float(np.sum(st.m * np.linalg.norm(st.v, axis=1)))
+    initial = sim.state.copy()
     for _ in range(100):
         sim.step(1e-3)
-    drift = np.max(np.abs(sim.state.momentum() - p0)) / pscale
+    drift = testing.assert_conserves([initial, sim.state], momentum=1e-13)["momentum"]
     print(f"{scheme}: h_from=mass momentum drift {drift:.3g}")
-    assert drift < 1e-13
     rate, scale = sim.rates_at()
     assert abs(rate) < 1e-12 * scale

@@ -179,8 +179,9 @@ def _row_sums(psi, pairs):
     if psi.size != indptr[-1]:
         raise ValueError(f"psi has {psi.size} values but the pair list has {int(indptr[-1])} "
                          "pairs; pass one value per pair, aligned with pairs.indices")
-    c = np.concatenate([[0.0], np.cumsum(psi)])
-    return c[indptr[1:]] - c[indptr[:-1]]
+    rows = np.repeat(np.arange(indptr.size - 1), np.diff(indptr))
+    return np.bincount(rows, weights=psi, minlength=indptr.size - 1)    # row by row, no
+    # differences of a running sum (those lose ~N ulps)
 
 
 def assert_partition_of_unity(psi, pairs=None, tol=1e-12):

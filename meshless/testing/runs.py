@@ -218,7 +218,7 @@ def _first_difference(a, b, keys):
     return None
 
 
-def restart_difference(problem, scheme, fraction=0.5, tmpdir=None, **run_kw):
+def restart_difference(problem, scheme, fraction=0.5, tmpdir=None, stop=None, **run_kw):
     """(first difference or None, whole-run steps, interrupted at step) of the restart check
     of :func:`assert_restart_bitwise`; a difference is (field, max |difference|, particle,
     number of particles that differ)."""
@@ -227,10 +227,15 @@ def restart_difference(problem, scheme, fraction=0.5, tmpdir=None, **run_kw):
     with tempfile.TemporaryDirectory() as tmp:
         d = pathlib.Path(tmpdir if tmpdir is not None else tmp)
         full = _run(problem, scheme, checkpoint=d / "full.npz", **run_kw)
-        k = max(1, int(full.steps * fraction))
-        if k >= full.steps:
+        if stop is None:
+            k = max(1, int(full.steps * fraction))
+        else:
+            k = int(stop(full.steps) if callable(stop) else stop)
+        if full.steps < 2:
             raise ValueError(f"the run takes {full.steps} step(s): too few to interrupt; give a "
                              "longer t_end")
+        if not 1 <= k < full.steps:
+            raise ValueError(f"stop={k} must lie in [1, {full.steps}) (the whole run's steps)")
         _run(problem, scheme, checkpoint=d / "part.npz", max_steps=k, **run_kw)
         rest = _run(problem, scheme, restart=d / "part.npz", **run_kw)
     diff = _first_difference(full.state, rest.state, COMPARED)
@@ -243,7 +248,7 @@ def restart_difference(problem, scheme, fraction=0.5, tmpdir=None, **run_kw):
     return diff, int(full.steps), k
 
 
-def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, **run_kw):
+def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, stop=None, **run_kw):
     """A run stopped part way, checkpointed and restarted is bit for bit the whole run.
 
     Runs ``problem`` to its end with a checkpoint, then to ``fraction`` of its steps, then
@@ -254,7 +259,10 @@ def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, **run_kw)
     ----------
     problem, scheme : the run; ``**run_kw`` go to ``hydro.run`` (t_end, neighbours, ...)
     fraction : where to stop the interrupted run, as a fraction of the whole run's steps
-    tmpdir : folder for the checkpoints (default a temporary folder, removed afterwards)
+    tmpdir : folder for the checkpoints (``full.npz``, ``part.npz``; default a temporary
+        folder, removed afterwards)
+    stop : int, or a callable (whole run's steps) -> int: the step to stop at (overrides
+        ``fraction``)
 
     Returns
     -------
@@ -267,7 +275,7 @@ def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, **run_kw)
     >>> assert_restart_bitwise(wave, "ssph", t_end=0.1)
     11
     """
-    diff, steps, k = restart_difference(problem, scheme, fraction, tmpdir, **run_kw)
+    diff, steps, k = restart_difference(problem, scheme, fraction, tmpdir, stop, **run_kw)
     if diff is not None:
         k_name, size, i, count = diff
         fail(f"scheme {_name(scheme)!r}: the restarted run is not bitwise the uninterrupted run "
