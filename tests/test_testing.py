@@ -328,3 +328,15 @@ def test_imports_without_pytest():
 def test_fmt():
     assert fmt(0.000348712) == "0.0003487" and fmt(3) == "3" and fmt(2.0) == "2"
     assert fmt(None) == "None" and fmt("x") == "x"
+
+
+def test_plugin_fixtures_problem_and_converged(problem, converged):
+    """The plugin's fixtures (active in this suite through the pytest11 entry point)."""
+    o = converged("ssph", "soundwave", [32, 64, 128], "l1_v_rel", dim=1, t_end=0.25)
+    # the conformance suite's soundwave_1d row of ssph (tests/test_testing_conformance.py)
+    assert o.order == pytest.approx(0.9332, abs=0.01) and len(o.errors) == 3
+    u = problem("uniform", dim=2, n=8)
+    assert u.name == "uniform" and u.x.shape == (64, 2) and np.all(u.v[:, 0] == 0.0)
+    f = problem("random-flow", n=8)
+    assert f.x.shape == (64, 2) and f.name == "random-flow"
+    assert problem("sod", n=50).name == "sod"

@@ -103,3 +103,22 @@ def test_planted_bug_turns_exactly_the_expected_ids_red(tmp_path, bug, red):
     # each red id says what it measured against which bound
     for p in red:
         assert re.search(rf"claims '{p}': measured \S+, bound ", text), p
+
+
+@pytest.mark.slow
+def test_fixtures_in_a_users_test_file(tmp_path):
+    """``scheme`` (the --meshless-scheme object), ``problem`` and ``converged`` in a user's own
+    test file; the conformance ids deselected with -k."""
+    (tmp_path / "test_mine.py").write_text(
+        "from meshless import hydro\n\n\n"
+        "def test_mine(scheme, problem, converged):\n"
+        "    assert scheme.name == 'my-wendland-sph' and scheme.default_kernel == 'wendland_c2'\n"
+        "    res = hydro.run(problem('uniform', dim=2, n=8), scheme=scheme, max_steps=3,\n"
+        "                    progress=False)\n"
+        "    assert res.steps == 3\n"
+        "    o = converged(scheme, 'soundwave', [32, 64, 128], 'l1_v_rel', dim=1, t_end=0.25)\n"
+        "    assert abs(o.order - 0.99) < 0.05, o\n")
+    code, text = pytest_in(tmp_path, "--meshless-scheme", "tests.examples.my_scheme:MyScheme",
+                           "-k", "test_mine")
+    assert code == 0, text
+    assert re.search(r"^PASSED test_mine.py::test_mine$", text, re.M), text
