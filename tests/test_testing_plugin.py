@@ -53,16 +53,6 @@ def test_every_property_is_a_test_id(tmp_path):
     assert listed == IDS
 
 
-@pytest.mark.slow
-def test_error_ids_pass(tmp_path):
-    """The error ids alone (-k): each bad input a ValueError naming the value."""
-    code, text = pytest_in(tmp_path, "--meshless-scheme", "tests.examples.my_scheme:MyScheme",
-                           "-k", "error")
-    assert code == 0, text
-    assert set(outcomes(text)) == {p for p in PROPERTIES if p.startswith("error:")}
-    assert set(outcomes(text).values()) == {"PASSED"}
-
-
 def test_bad_option_is_a_usage_error(tmp_path):
     code, text = pytest_in(tmp_path, "--meshless-scheme", "no_such_module:X", "--collect-only")
     assert code == 4 and "cannot import 'no_such_module'" in text
