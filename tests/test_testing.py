@@ -248,7 +248,7 @@ class Drag(SSPH):
 
     def evaluate(self, sim, x, v, u, V, alpha, t):
         out = super().evaluate(sim, x, v, u, V, alpha, t)
-        out["F"] = out["F"] - 0.1 * sim.state.m[:, None] * v
+        out.F = out.F - 0.1 * sim.state.m[:, None] * v
         return out
 
 
@@ -259,7 +259,7 @@ class Pushed(SSPH):
 
     def evaluate(self, sim, x, v, u, V, alpha, t):
         out = super().evaluate(sim, x, v, u, V, alpha, t)
-        out["F"][0] += 1e-6 * sim.state.m[0]
+        out.F[0] += 1e-6 * sim.state.m[0]
         return out
 
 
@@ -283,15 +283,17 @@ def test_uniform_state_and_a_pushed_particle_fails():
 def test_engines_agree_and_a_python_step_one_ulp_off_fails(monkeypatch):
     sod = problems.get("sod", n=100)
     assert testing.assert_engines_agree(sod, "ssph", t_end=0.02) > 10
-    with pytest.raises(ValueError, match="not one of the plain-weight schemes"):
+    with pytest.raises(ValueError, match="has no compiled hooks"):
         testing.assert_engines_agree(sod, "mfm", t_end=0.02)
-    from meshless.hydro.sph import schemes
-    real = schemes.forces
+    # the Python step's evaluation one ulp off (the compiled loop calls the flavour directly)
+    from meshless.hydro.sph.schemes import ZYScheme
+    real = ZYScheme.evaluate
 
-    def off(*a, **k):
-        out = real(*a, **k)
-        return (out[0] * (1 + 2 ** -52),) + tuple(out[1:])
-    monkeypatch.setattr(schemes, "forces", off)
+    def off(self, *a, **k):
+        out = real(self, *a, **k)
+        out.F = out.F * (1 + 2 ** -52)
+        return out
+    monkeypatch.setattr(ZYScheme, "evaluate", off)
     with pytest.raises(AssertionError, match="compiled step loop and the Python step differ"):
         testing.assert_engines_agree(sod, "ssph", t_end=0.02)
 

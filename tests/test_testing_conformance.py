@@ -23,8 +23,8 @@ What the table says (measured, CI sizes):
   the boosted run differs by 1.1e-2 (v relative), against 6e-15 with ``rebuild_every=0``;
 * energy: second order in dt (log2 ratio 1.9-2.1) for all but efg, which conserves total
   energy to round-off (3.8e-15);
-* restart bitwise for all; the compiled step loop bitwise the Python step for ssph, ssph-ac,
-  disph (n/a for the others); every bad input a ValueError naming the value.
+* restart bitwise for all; the compiled step loop bitwise the Python step for the six (Z, y)
+  schemes (n/a for mfm and efg); every bad input a ValueError naming the value.
 """
 import numpy as np
 import pytest
@@ -63,7 +63,7 @@ FAILS = {
     "efg": {"galilean", "linear_consistency", "soundwave_1d", "soundwave_2d"},
     "mfm": {"linear_consistency"},
 }
-COMPILED = {"ssph", "ssph-ac", "disph"}
+COMPILED = {"ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph"}
 ORDERS = ("energy", "linear_consistency", "soundwave_1d", "soundwave_2d")
 
 
@@ -134,12 +134,13 @@ def test_table_api_and_failing_claim_message():
     t = conformance(Claims, properties=["mass", "contact", "engines"])
     assert t.scheme == "ssph-claiming-contact" and t.claimed == {"mass", "contact", "engines"}
     assert t.failed == {"contact"} and "mass" in t.passed
-    assert t["engines"].passed is None and t["engines"].ok     # a subclass takes the Python step
+    # a subclass that only changes class attributes runs in the compiled loop too
+    assert t["engines"].passed is True and t["engines"].measured == 0.0
     with pytest.raises(AssertionError, match=r"fails 1 claimed property:\n contact: measured "
                                              r"0\.49\d\d, bound <= 0\.2"):
         t.assert_claims()
     md = t.markdown()
-    assert "| contact | yes | **no** | 0.49" in md and "| engines | yes | n/a | - |" in md
+    assert "| contact | yes | **no** | 0.49" in md and "| engines | yes | yes | 0 |" in md
     rows = t.as_dicts()
     assert rows[1]["property"] == "contact" and rows[1]["passed"] is False
     with pytest.raises(ValueError, match="unknown property"):
@@ -147,3 +148,10 @@ def test_table_api_and_failing_claim_message():
     with pytest.raises(ValueError, match="size"):
         conformance("ssph", size="huge", properties=["mass"])
     assert np.isfinite(t.seconds)
+
+
+def test_not_applicable_row():
+    t = conformance("mfm", properties=["engines"])
+    r = t["engines"]
+    assert r.passed is None and r.measured is None and r.ok and "no compiled hooks" in r.detail
+    assert "| engines | no | n/a | - |" in t.markdown()

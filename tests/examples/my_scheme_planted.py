@@ -18,7 +18,7 @@ class SignBug(MyScheme):
 
     def evaluate(self, sim, x, v, u, V, alpha, t):
         out = super().evaluate(sim, x, v, u, V, alpha, t)
-        out["F"][0] = -out["F"][0]
+        out.F[0] = -out.F[0]
         return out
 
 
@@ -28,6 +28,6 @@ class GlobalRNGBug(MyScheme):
     def evaluate(self, sim, x, v, u, V, alpha, t):
         out = super().evaluate(sim, x, v, u, V, alpha, t)
         factor = 1.0 + 1e-12 * np.random.random()
-        out["F"] = out["F"] * factor
-        out["dU"] = out["dU"] * factor
+        out.F = out.F * factor
+        out.dU = out.dU * factor
         return out

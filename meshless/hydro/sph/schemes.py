@@ -109,6 +109,9 @@ class ZYScheme(Scheme):
             return (f"scheme {self.name!r} computes Z in Python ({type(self).__name__}.weights); "
                     "a compiled step needs a weight hook of meshless.hydro.sph.flavour (zkind "
                     "Z_MASS, Z_THERMAL or Z_POWER with z_params)")
+        if type(self).evaluate is not ZYScheme.evaluate:      # the compiled loop would skip it
+            return (f"scheme {self.name!r} overrides evaluate() in Python "
+                    f"({type(self).__name__}.evaluate): the Python step only")
         return flavour.evaluate, self.config(sim)
 
     def evaluate(self, sim, x, v, u, V, alpha, t):
@@ -235,7 +238,7 @@ class YDISPH(ZYScheme):
     """
 
     name = "ydisph"
-    claims = ZYScheme.claims | {"contact"}
+    claims = ZYScheme.claims | {"contact", "engines"}
     defaults = {"alpha": 0.5, "relax": 1.0, "tol": 1e-10, "max_iter": 500}
     zmode = Z_RELAX
     zkind = flavour.Z_THERMAL        # E = (gamma - 1) m u
@@ -297,7 +300,7 @@ class VE(ZYScheme):
     """
 
     name = "ve"
-    claims = ZYScheme.claims
+    claims = ZYScheme.claims | {"engines"}
     evolves_volume = True
     zmode = Z_VOLUME
     defaults = {"v_init": "shepard"}
@@ -360,7 +363,7 @@ class SPSPH(ZYScheme):
     """
 
     name = "spsph"
-    claims = ZYScheme.claims | {"contact"}
+    claims = ZYScheme.claims | {"contact", "engines"}
     evolved = ("spsph_y",)
     zmode = Z_PSEUDO
     defaults = {"z": "volume", "alpha_y": 1.0, "y_init": "auto"}
