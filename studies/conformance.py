@@ -20,8 +20,10 @@ import time
 
 from meshless.study import load_helper
 
-DESCRIPTION = ("scheme conformance: momentum, energy, uniform state, Galilean invariance, "
-               "consistency, sound-wave orders, contact blip, restart, bad inputs, every scheme")
+DESCRIPTION = ("scheme conformance (meshless.testing.conformance): momentum, energy, uniform "
+               "state, Galilean invariance, consistency, sound-wave orders, contact blip, restart, "
+               "bad inputs, every scheme; a cell is yes / no (within the bound), * where the "
+               "scheme claims the property, then the measured value")
 VERSION = 1
 
 _flows = load_helper(__file__, "_flows")
