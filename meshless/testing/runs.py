@@ -88,7 +88,8 @@ def assert_galilean_invariant(problem, scheme, boost, tol=1e-9, **run_kw):
     >>> assert_galilean_invariant(wave, "ssph", boost=0.5, t_end=0.05) < 1e-9
     True
     """
-    dim = np.asarray(problem.x).reshape(len(np.atleast_1d(problem.m)), -1).shape[1]
+    x0 = np.asarray(problem.x, dtype=float)
+    dim = 1 if x0.ndim == 1 else x0.shape[1]
     b = np.zeros(dim)
     bb = np.atleast_1d(np.asarray(boost, dtype=float))
     if bb.size == 1:
