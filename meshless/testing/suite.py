@@ -1,4 +1,4 @@
-"""The scheme conformance suite (``meshless.testing.conformance``): one call runs the properties every hydro scheme should declare.
+"""The scheme conformance suite: one call runs the properties every hydro scheme should declare.
 
 ``conformance(scheme)`` (a name of ``hydro.SCHEMES``, a Scheme class or instance) measures each
 property of :data:`PROPERTIES` and returns a :class:`Table`: one row per property with whether
@@ -11,7 +11,8 @@ measured, never failed.
 property               measured (size "ci" / "default")
 =====================  ==========================================================================
 momentum               max_k |P_k - P_0| / sum_i m_i |v_i| over 20 fixed steps of a random flow
-                       on a jittered 2D lattice (artificial viscosity on); bound 1e-12
+                       on a 2D lattice jittered by 0.2 spacings (10^2 / 16^2 particles,
+                       artificial viscosity on); bound 1e-12
 mass                   max_i |m_i(end) - m_i(0)| / max m on that run; bound 0 (bitwise)
 energy                 order of the total-energy error of that run when dt halves
                        (log2 of the ratio); bound [1.6, 2.4] (KDK leapfrog, second order), or
