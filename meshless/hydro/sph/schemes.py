@@ -112,9 +112,6 @@ class ZYScheme(Scheme):
             return (f"scheme {self.name!r} computes Z in Python ({type(self).__name__}.weights); "
                     "a compiled step needs a weight hook of meshless.hydro.sph.flavour (zkind "
                     "Z_MASS, Z_THERMAL or Z_POWER with z_params)")
-        if type(self).evaluate is not ZYScheme.evaluate:      # the compiled loop would skip it
-            return (f"scheme {self.name!r} overrides evaluate() in Python "
-                    f"({type(self).__name__}.evaluate): the Python step only")
         return flavour.evaluate, self.config(sim)
 
     def evaluate(self, sim, x, v, u, V, alpha, t):
