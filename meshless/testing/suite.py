@@ -37,7 +37,8 @@ engines                the compiled step loop and the Python step agree bitwise 
                        where the compiled loop applies; else not applicable)
 error:<input>          each bad input of docs/reliability.md a hydro run sees (NaN position,
                        non-positive mass or u, wrong shape, neighbours, cfl, t_end, unknown
-                       parameter) is a ValueError naming the value; property "errors" claims
+                       parameter, a corrupt checkpoint, a checkpoint of another run) is a
+                       ValueError naming the value (or the file); property "errors" claims
                        them all
 =====================  ==========================================================================
 
@@ -359,37 +360,52 @@ def _with(prob, **changes):
 
 
 def _bad_inputs():
-    """{name: (make (problem, scheme) -> (problem, scheme, run keywords), expected words)}."""
-    def nan_x(p, s):
+    """{name: (make (problem, scheme, folder) -> (problem, scheme, run keywords), expected
+    words)}; ``folder`` is a temporary folder for the checkpoint cases."""
+    def nan_x(p, s, d):
         x = np.array(p.x, dtype=float)
         x[3, 0] = np.nan
         return _with(p, x=x), s, {}
 
-    def neg_m(p, s):
+    def neg_m(p, s, d):
         m = np.array(p.m, dtype=float)
         m[2] = -1.0
         return _with(p, m=m), s, {}
 
-    def zero_u(p, s):
+    def zero_u(p, s, d):
         u = np.array(p.u, dtype=float)
         u[1] = 0.0
         return _with(p, u=u), s, {}
 
-    def v_shape(p, s):
+    def v_shape(p, s, d):
         return _with(p, v=np.zeros((len(p.m) + 1, p.x.shape[1]))), s, {}
 
-    def unknown(p, s):
+    def unknown(p, s, d):
         return p, (type(s), {"no_such_parameter": 1}), {}
+
+    def corrupt(p, s, d):
+        path = d / "corrupt.npz"
+        path.write_bytes(b"PK\x03\x04" + bytes(range(256)) * 4)     # a zip signature, then junk
+        return p, s, {"restart": path}
+
+    def other_run(p, s, d):
+        from meshless import hydro
+        path = d / "other.npz"
+        hydro.run(p, scheme=copy.deepcopy(s), t_end=0.01, max_steps=1, progress=False,
+                  checkpoint=path)
+        return p, s, {"restart": path, "cfl": 0.25}
 
     return {
         "nan_position": (nan_x, ("particle 3", "nan")),
         "negative_mass": (neg_m, ("particle 2", "m=-1.0")),
         "zero_internal_energy": (zero_u, ("particle 1", "u=0.0")),
         "velocity_shape": (v_shape, ("v (velocity) has shape",)),
-        "neighbours": (lambda p, s: (p, s, {"neighbours": 0.5}), ("neighbours=0.5",)),
-        "cfl": (lambda p, s: (p, s, {"cfl": 2.0}), ("cfl=2.0",)),
-        "t_end": (lambda p, s: (p, s, {"t_end": -1.0}), ("t_end=-1.0",)),
+        "neighbours": (lambda p, s, d: (p, s, {"neighbours": 0.5}), ("neighbours=0.5",)),
+        "cfl": (lambda p, s, d: (p, s, {"cfl": 2.0}), ("cfl=2.0",)),
+        "t_end": (lambda p, s, d: (p, s, {"t_end": -1.0}), ("t_end=-1.0",)),
         "unknown_parameter": (unknown, ("no_such_parameter",)),
+        "corrupt_checkpoint": (corrupt, ("corrupt.npz", "truncated or corrupt")),
+        "checkpoint_of_another_run": (other_run, ("other.npz", "different run", "cfl")),
     }
 
 
@@ -401,10 +417,16 @@ def _error_check(name):
     make, words = BAD_INPUTS[name]
 
     def check(ctx):
+        import pathlib
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            return _check(ctx, pathlib.Path(d))
+
+    def _check(ctx, d):
         from meshless import hydro, problems
         prob = problems.get("soundwave", dim=2, n=8)
         scheme = _fresh(ctx.scheme)
-        p, s, kw = make(prob, scheme)
+        p, s, kw = make(prob, scheme, d)
         if isinstance(s, tuple):
             cls, params = s
             try:
