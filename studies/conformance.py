@@ -27,12 +27,13 @@ DESCRIPTION = ("scheme conformance (meshless.testing.conformance): momentum, ene
 VERSION = 1
 
 _flows = load_helper(__file__, "_flows")
-SCHEMES = _flows.schemes()
 
 
 def cases(quick=True):
+    """One case per scheme registered now (a scheme registered after this module was loaded
+    is included)."""
     size = "ci" if quick else "default"
-    return [{"scheme": s, "size": size} for s in SCHEMES]
+    return [{"scheme": s, "size": size} for s in _flows.schemes()]
 
 
 def run_case(params):

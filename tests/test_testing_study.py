@@ -14,8 +14,8 @@ PROPS = ["momentum", "mass", "contact", "engines", "error:cfl"]
 
 def test_cases_cover_every_scheme():
     mod = study.load_study("conformance")
-    assert [c["scheme"] for c in mod.cases(True)] == list(mod.SCHEMES)
-    assert set(mod.SCHEMES) == set(SCHEMES)
+    assert set(c["scheme"] for c in mod.cases(True)) == set(SCHEMES)
+    assert len(mod.cases(True)) == len(SCHEMES)
     assert {c["size"] for c in mod.cases(True)} == {"ci"}
     assert {c["size"] for c in mod.cases(False)} == {"default"}
 
