@@ -84,7 +84,8 @@ class Scheme:
     ``defaults`` lists the scheme's parameters and their default values; ``compiled``: the
     compiled step loop (:mod:`meshless.hydro.steploop`) can advance it, through the compiled
     hooks :meth:`compiled_hooks` returns (the (Z, y) family; see
-    :class:`meshless.hydro.sph.schemes.ZYScheme`).
+    :class:`meshless.hydro.sph.schemes.ZYScheme`); ``claims`` the properties of
+    :data:`meshless.testing.PROPERTIES` the scheme claims (a frozenset of names).
     """
 
     name = "scheme"
@@ -98,6 +99,7 @@ class Scheme:
     default_kernel: str | None = None
     defaults: dict = {}
     compiled = False
+    claims: frozenset = frozenset()
 
     def __init__(self, **params):
         unknown = set(params) - set(self.defaults)

@@ -55,6 +55,7 @@ class ZYScheme(Scheme):
     """
 
     name = "zy"
+    claims = frozenset({"momentum", "mass", "energy", "energy_identity", "uniform", "galilean", "restart", "errors"})
     compiled = True
     zmode = Z_HOOK
     zkind = flavour.Z_MASS
@@ -182,6 +183,7 @@ class SSPH(ZYScheme):
     """Standard density-energy SPH with grad-h terms (Springel & Hernquist 2002 sec. 2)."""
 
     name = "ssph"
+    claims = ZYScheme.claims | {"engines"}
 
 
 @register
@@ -193,6 +195,7 @@ class SSPHAC(ZYScheme):
     """
 
     name = "ssph-ac"
+    claims = ZYScheme.claims | {"contact", "engines"}
     defaults = {"alpha_u": 1.0}
 
     def __init__(self, **params):
@@ -207,6 +210,7 @@ class DISPH(ZYScheme):
     """Density-independent SPH: Z = (gamma - 1) m u, y = p (Saitoh & Makino 2013 eq. 4-5, talk eq. 5)."""
 
     name = "disph"
+    claims = ZYScheme.claims | {"contact", "engines"}
     zkind = flavour.Z_THERMAL        # Z = (gamma - 1) m u = (p + pressure_shift) V
 
     def z_params(self, sim):
@@ -234,6 +238,7 @@ class YDISPH(ZYScheme):
     """
 
     name = "ydisph"
+    claims = ZYScheme.claims | {"contact", "engines"}
     defaults = {"alpha": 0.5, "relax": 1.0, "tol": 1e-10, "max_iter": 500}
     zmode = Z_RELAX
     zkind = flavour.Z_THERMAL        # E = (gamma - 1) m u
@@ -295,6 +300,7 @@ class VE(ZYScheme):
     """
 
     name = "ve"
+    claims = ZYScheme.claims | {"engines"}
     evolves_volume = True
     zmode = Z_VOLUME
     defaults = {"v_init": "shepard"}
@@ -357,6 +363,7 @@ class SPSPH(ZYScheme):
     """
 
     name = "spsph"
+    claims = ZYScheme.claims | {"contact", "engines"}
     evolved = ("spsph_y",)
     zmode = Z_PSEUDO
     defaults = {"z": "volume", "alpha_y": 1.0, "y_init": "auto"}
