@@ -12,7 +12,12 @@ Both error classes pickle with their attributes (a study's worker processes send
 """
 from __future__ import annotations
 
-__all__ = ["Breakdown", "ConvergenceError", "ConvergenceWarning"]
+import warnings
+
+import numbers
+
+__all__ = ["Breakdown", "ConvergenceError", "ConvergenceWarning", "warn_convergence",
+           "check_maxiter"]
 
 
 class Breakdown(ValueError):
@@ -56,6 +61,52 @@ class ConvergenceError(Breakdown):
 class ConvergenceWarning(RuntimeWarning):
     """An iterative solve stopped above its tolerance (the message names the solve, the
     residual and the step)."""
+
+
+def check_maxiter(maxiter, who="maxiter"):
+    """An iteration cap as an int >= 1, else a ValueError naming it (``who``).
+
+    A cap of 0 or -5 let efg's CG return its zero start (zero forces: Sod never moved) and 2.5
+    was truncated silently; both are refused where the option enters."""
+    if isinstance(maxiter, bool) or not isinstance(maxiter, numbers.Integral) or maxiter < 1:
+        raise ValueError(f"{who}={maxiter!r} must be an integer >= 1 (an iteration cap); fewer "
+                         "iterations leave the solve unconverged")
+    return int(maxiter)
+
+
+def warn_convergence(sim, key, template, value, where, stacklevel=3):
+    """One :class:`ConvergenceWarning` per solve and run, kept up to date in ``sim.warnings``.
+
+    An unconverged solve usually stays unconverged for many steps: the first occurrence is
+    warned (``warnings.warn``) with its residual and step, and the run's list of warnings
+    (``sim.warnings``, the ``info["warnings"]`` of :func:`meshless.hydro.run`) holds one line
+    per ``key``, rewritten at every occurrence with the count and the worst residual.
+
+    Parameters
+    ----------
+    sim : object with a ``warnings`` list (``meshless.hydro.integrate.Simulation``)
+    key : str, the solve (e.g. ``"ydisph relaxation"``)
+    template : str with the fields ``{res}`` (first residual), ``{first}`` (first step),
+        ``{count}`` (occurrences) and ``{worst}`` (largest residual)
+    value : float, this occurrence's residual
+    where : str, this occurrence's step and time
+    """
+    book = sim.__dict__.setdefault("_convergence", {})
+    rec = book.get(key)
+    if rec is None:
+        rec = book[key] = {"first": where, "res": value, "count": 0, "worst": value,
+                           "index": None}
+    rec["count"] += 1
+    if not value <= rec["worst"]:
+        rec["worst"] = value
+    text = template.format(res=rec["res"], first=rec["first"], count=rec["count"],
+                           worst=rec["worst"])
+    if rec["index"] is None:
+        sim.warnings.append(text)
+        rec["index"] = len(sim.warnings) - 1
+        warnings.warn(ConvergenceWarning(text), stacklevel=stacklevel)
+    else:
+        sim.warnings[rec["index"]] = text
 
 
 def _rebuild(cls, message, t, particle, quantity, value):

@@ -167,6 +167,36 @@ def _npz_path(path):
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
+def _read_path(what, path):
+    """The file a loader reads: ``path`` as given when it exists, else ``path + ".npz"`` when
+    that exists (the writers append the suffix), else ``path`` itself (reported missing).
+
+    A directory, or an HDF5 file given to the checkpoint loader, is one ValueError that says
+    what it is and names the file to give instead (issue 17: ``--restart DIR`` and
+    ``--restart final.h5`` were reported as a missing ``DIR.npz`` / ``final.h5.npz``)."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        hint = ""
+        if what == "load_checkpoint":
+            cand = path / "checkpoint.npz"
+            hint = (f"; did you mean {cand}?" if cand.is_file() else
+                    "; give the checkpoint file itself (meshless run writes OUT/checkpoint.npz)")
+        else:
+            found = sorted(path.glob("final.*")) + sorted(path.glob("snapshot_*"))
+            hint = (f"; give a snapshot file in it, e.g. {found[0]}" if found else
+                    "; give a snapshot file (.npz or .h5)")
+        raise ValueError(f"{what}: {path} is a directory, not a file{hint}")
+    if not path.exists():
+        alt = path.with_name(path.name + ".npz")
+        if path.suffix != ".npz" and alt.exists():
+            return alt
+    if what == "load_checkpoint" and path.is_file() and _is_h5(path):
+        raise ValueError(f"load_checkpoint: {path} is an HDF5 file (a snapshot written with "
+                         "--format h5), not a checkpoint; restart from the checkpoint.npz that "
+                         "meshless run writes with --checkpoint-every")
+    return path
+
+
 def _write_npz(path, entries, compress):
     path = _npz_path(path)
     with atomic_path(path) as tmp:
@@ -324,11 +354,10 @@ def load_snapshot(path):
         One error, naming the file, for a missing, truncated or corrupt file (whatever numpy,
         zipfile, zlib or json raised is in the message and in ``__cause__``).
     """
+    path = _read_path("load_snapshot", path)
     h5 = _is_h5(path)
     if h5:
         _h5py()             # a missing h5py is an ImportError naming the extra, not "corrupt"
-    else:
-        path = _npz_path(path)
     try:
         if h5:
             arrays, meta = _read_h5(path)
@@ -445,7 +474,7 @@ def load_checkpoint(path):
         FileNotFoundError ...), holds no checkpoint manifest (e.g. a snapshot), has another
         format version, or its manifest does not describe its entries.
     """
-    path = _npz_path(path)
+    path = _read_path("load_checkpoint", path)
     try:
         with np.load(path, allow_pickle=False) as f:
             if _MANIFEST_KEY not in f.files:

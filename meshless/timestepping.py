@@ -211,12 +211,13 @@ def theta_scheme(M, K, u0, dt, t_end, theta=0.5, load=None, mass="consistent", s
 
             def cb(_xk):
                 count[0] += 1
-            x, info = spla.cg(A, rhs, x0=x0, rtol=cg_rtol, atol=0.0, M=jac, maxiter=10 * A.shape[0],
+            cap = 10 * A.shape[0]
+            x, info = spla.cg(A, rhs, x0=x0, rtol=cg_rtol, atol=0.0, M=jac, maxiter=cap,
                               callback=cb)
-            if info != 0:
-                raise ValueError(f"CG did not converge (info={info}) for M + theta dt K of size "
-                                 f"{A.shape[0]}; the matrix may be indefinite: increase the Nitsche "
-                                 "penalty or use solver='lu'")
+            if info != 0 or not np.all(np.isfinite(x)):
+                res = float(np.linalg.norm(rhs - A @ x) / max(np.linalg.norm(rhs), 1e-300))
+                _cg_stopped(f"theta-scheme CG of M + theta dt K (size {A.shape[0]})", res,
+                            cg_rtol, cap, f"at step {step[0]} (t={step[0] * dt:.4g})")
             return x, count[0]
     setup_s = time.process_time() - t0
 
@@ -224,7 +225,9 @@ def theta_scheme(M, K, u0, dt, t_end, theta=0.5, load=None, mass="consistent", s
     f_old = None if load is None else np.asarray(load(0.0), dtype=np.float64)
     iters = 0
     t1 = time.process_time()
+    step = [0]
     for k in range(1, n_steps + 1):
+        step[0] = k
         t = k * dt
         with np.errstate(over="ignore", invalid="ignore"):   # caught just below, never silent
             rhs = B @ u
@@ -268,9 +271,33 @@ def l2_projection(M, rhs, solver="lu"):
     if solver == "lu":
         return spla.splu(M.tocsc()).solve(rhs)
     x, info = spla.cg(M, rhs, rtol=1e-13, atol=0.0, maxiter=10 * M.shape[0])
-    if info != 0:
-        raise ValueError(f"CG for the L2 projection did not converge (info={info}); use solver='lu'")
+    if info != 0 or not np.all(np.isfinite(x)):
+        res = float(np.linalg.norm(rhs - M @ x) / max(np.linalg.norm(rhs), 1e-300))
+        _cg_stopped("CG of the L2 projection", res, 1e-13, 10 * M.shape[0])
     return x
+
+
+#: a CG here that stops at a relative residual at or above this is a ConvergenceError; between
+#: its rtol and this, a ConvergenceWarning (as meshless.galerkin.boundary.HARD_RESIDUAL)
+HARD_RESIDUAL = 1e-5
+
+
+def _cg_stopped(solve, res, rtol, maxiter, where=""):
+    """A ConvergenceWarning naming the solve, the residual and ``where`` (the step), or a
+    ConvergenceError at or above :data:`HARD_RESIDUAL` (the matrix may be indefinite)."""
+    import warnings
+
+    from meshless.errors import ConvergenceError, ConvergenceWarning
+    at = f" {where}" if where else ""
+    if not res < HARD_RESIDUAL:
+        raise ConvergenceError(f"{solve} did not converge{at}: relative residual {res:.3g} >= "
+                               f"{HARD_RESIDUAL:g} after maxiter={maxiter}; the matrix may be "
+                               "indefinite: increase the Nitsche penalty or use solver='lu'",
+                               quantity="residual", value=res)
+    if res > rtol:
+        warnings.warn(ConvergenceWarning(f"{solve} stopped at maxiter={maxiter} with relative "
+                                         f"residual {res:.3g} > rtol={rtol:g}{at}; the solution "
+                                         "is inexact: use solver='lu'"), stacklevel=4)
 
 
 # ------------------------------------------------------------------------------------ heat problem

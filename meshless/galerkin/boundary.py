@@ -451,7 +451,15 @@ def solve_linear(A, rhs, method: str = "direct", x0=None, rtol: float = 1e-10, m
     Raises
     ------
     ValueError
-        Unknown method, missing pyamg, or CG not converging (with the residual reached).
+        Unknown method, missing pyamg, ``maxiter`` < 1 or not an integer, ``rtol`` outside
+        (0, 1); :class:`~meshless.errors.ConvergenceError` (a ValueError) when CG stops at a
+        relative residual >= :data:`HARD_RESIDUAL`.
+
+    Warns
+    -----
+    ConvergenceWarning
+        When CG stops at ``maxiter`` above ``rtol`` but below :data:`HARD_RESIDUAL` (the
+        message names the solve and the residual).
     """
     import scipy.sparse.linalg as spla
 
@@ -470,6 +478,11 @@ def solve_linear(A, rhs, method: str = "direct", x0=None, rtol: float = 1e-10, m
         return x
     if method not in ("cg", "cg-amg"):
         raise ValueError(f"method={method!r}; choose 'direct', 'cg' or 'cg-amg'")
+    if maxiter is not None:
+        from meshless.errors import check_maxiter
+        maxiter = check_maxiter(maxiter, "solve_linear maxiter")
+    if not (isinstance(rtol, (int, float, np.floating)) and 0 < rtol < 1):
+        raise ValueError(f"rtol={rtol!r} must be a number in (0, 1), e.g. 1e-10")
     A = sp.csr_matrix(A)
     if method == "cg-amg":
         if amg is None:
@@ -484,9 +497,35 @@ def solve_linear(A, rhs, method: str = "direct", x0=None, rtol: float = 1e-10, m
         d = A.diagonal()
         M = sp.diags(1.0 / np.where(d != 0, d, 1.0))
     x, info = spla.cg(A, rhs, x0=x0, rtol=rtol, atol=0.0, maxiter=maxiter, M=M)
-    if info != 0:
-        res = np.linalg.norm(rhs - A @ x) / max(np.linalg.norm(rhs), 1e-300)
-        raise ValueError(f"CG ({method}) did not converge (info={info}, relative residual "
-                         f"{res:.3g} > rtol={rtol}); raise maxiter, use method='direct', or "
-                         "check that the system is symmetric positive definite")
+    if info != 0 or not np.all(np.isfinite(x)):
+        res = float(np.linalg.norm(rhs - A @ x) / max(np.linalg.norm(rhs), 1e-300))
+        check_cg_residual(f"Galerkin CG ({method})", res, rtol,
+                          maxiter if maxiter is not None else 10 * A.shape[0])
     return x
+
+
+#: a CG of a Galerkin system that stops at a relative residual above this is an error, below
+#: it (and above its rtol) a ConvergenceWarning: the solution error is bounded by cond(A) times
+#: the residual, and cond(A) is 1.3e3 / 2.1e3 for poisson-sine at n = 8 / 16 (measured), so
+#: 1e-5 already allows a 1-2 % error
+HARD_RESIDUAL = 1e-5
+
+
+def check_cg_residual(solve, res, rtol, maxiter, where="", hard=HARD_RESIDUAL):
+    """After a CG that stopped above its tolerance: a ConvergenceWarning naming the solve, the
+    residual (and ``where``, e.g. the time step), or a ConvergenceError (a ValueError) at or
+    above ``hard`` or for a non-finite residual."""
+    import warnings
+
+    from meshless.errors import ConvergenceError, ConvergenceWarning
+    at = f" {where}" if where else ""
+    if not (res < hard):
+        raise ConvergenceError(f"{solve} did not converge{at}: relative residual {res:.3g} >= "
+                               f"{hard:g} after maxiter={maxiter} (rtol={rtol:g}); raise maxiter, "
+                               "use the direct solver, or check that the system is symmetric "
+                               "positive definite", quantity="residual", value=res)
+    if res > rtol:
+        warnings.warn(ConvergenceWarning(
+            f"{solve} stopped at maxiter={maxiter} with relative residual {res:.3g} > "
+            f"rtol={rtol:g}{at}; the solution is inexact: raise maxiter or use the direct "
+            "solver"), stacklevel=3)

@@ -33,7 +33,7 @@ import numpy as np
 
 from meshless.geometry import Box
 
-__all__ = ["Problem", "get", "names", "state_arrays"]
+__all__ = ["Problem", "get", "names", "state_arrays", "particle_count", "check_resolution"]
 
 #: problem name -> module (in this package) defining ``build(dim, n, **params) -> Problem``
 _MODULES = {
@@ -231,20 +231,67 @@ def names() -> list[str]:
     return [k for k, mod in _MODULES.items() if _available(mod)]
 
 
-def get(name: str, dim: int = 1, n: int | None = None, **params) -> Problem:
+def _module_key(name) -> str:
+    """The registry key of ``name`` (``-`` read as ``_``), else a ValueError listing the names."""
+    key = str(name).replace("-", "_")
+    if key not in _MODULES or not _available(_MODULES[key]):
+        raise ValueError(f"unknown problem {name!r}; available: {', '.join(names())}")
+    return key
+
+
+def check_resolution(n):
+    """``n`` as an int (or None), else a ValueError naming it.
+
+    An integer-valued float (16.0, from a JSON case) is accepted; 16.5, nan, inf, True, "16"
+    are refused (issue 17: ``int(n)`` built 16 for ``n=16.5`` and named nothing for nan).
+    """
+    import numbers
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, numbers.Real):
+        raise ValueError(f"n={n!r} must be an integer resolution (e.g. 64), not a "
+                         f"{type(n).__name__}")
+    if isinstance(n, numbers.Integral):
+        return int(n)
+    f = float(n)
+    if not np.isfinite(f):
+        raise ValueError(f"n={n!r} must be a finite integer resolution (e.g. 64)")
+    if f != round(f):
+        raise ValueError(f"n={n!r} is not an integer; give a whole number of particles (e.g. "
+                         f"{int(round(f))})")
+    return int(f)
+
+
+def particle_count(name: str, dim: int | None = None, n: int | None = None, **params) -> int:
+    """Particles of ``get(name, dim=dim, n=n, **params)``, computed without building it
+    (:mod:`meshless.problems.counts`)."""
+    from meshless.problems.counts import particle_count as count
+    return count(name, dim=dim, n=n, **params)
+
+
+def get(name: str, dim: int | None = None, n: int | None = None, max_memory=None,
+        **params) -> Problem:
     """Build a test problem.
 
     Parameters
     ----------
     name : str
-        One of :func:`names`: ``"sod"``, ``"strong_shock"``, ``"contact"``, ``"square"``.
-    dim : int
-        Dimension (1, 2, 3; ``square`` is 2D only and ignores a ``dim`` of 1).
+        One of :func:`names`: ``"sod"``, ``"strong_shock"``, ``"contact"``, ``"square"`` ...
+    dim : int, optional
+        Dimension (1, 2, 3); default the problem's own (1 for the tubes, contact, soundwave,
+        noh; 2 for square, kh, gresho, shear, hydrostatic, free_surface). A dimension the
+        problem does not have is a ValueError (``shear`` with ``dim=1`` ran 2D).
     n : int, optional
         Resolution; its meaning depends on the problem (see ``docs/problems.md``):
         ``sod``/``strong_shock``: particles (1D) or particle layers along the tube (multi-D) in
         one copy of the unit tube; ``contact``: low-density particles per unit length (per
         side); ``square``: outer particles per side (a multiple of 4). Default: the problem's.
+        A non-integer or non-finite n is a ValueError naming it.
+    max_memory : int or float, optional
+        Bytes the particles may take; default the machine's available memory
+        (``/proc/meminfo`` MemAvailable). A resolution whose particle arrays alone (counted by
+        :func:`particle_count` before anything is allocated) would exceed it is refused with
+        a ValueError naming the count, the estimate and the fix (:mod:`meshless.memory`).
     **params
         Problem parameters (states, velocity, boundary kind, ...), listed in each module's
         ``build`` docstring.
@@ -256,10 +303,19 @@ def get(name: str, dim: int = 1, n: int | None = None, **params) -> Problem:
     Raises
     ------
     ValueError
-        For an unknown name (the message lists the known ones) or invalid parameters.
+        For an unknown name (the message lists the known ones), invalid parameters, or a
+        resolution too large for the memory.
     """
-    key = str(name).replace("-", "_")
-    if key not in _MODULES or not _available(_MODULES[key]):
-        raise ValueError(f"unknown problem {name!r}; available: {', '.join(names())}")
+    key = _module_key(name)
+    n = check_resolution(n)
+    if dim is not None and (isinstance(dim, bool) or dim not in (1, 2, 3)):
+        raise ValueError(f"dim={dim!r} must be 1, 2 or 3")
+    from meshless import memory
+    count = particle_count(key, dim=dim, n=n, **params)
+    d = dim or memory.default_dim(key)
+    memory.check(memory.problem_bytes(count, d), count, f"problem {key!r} at n={n}",
+                 max_memory=max_memory, n=n, dim=d)
     mod = importlib.import_module(f"meshless.problems.{_MODULES[key]}")
+    if dim is None:
+        return mod.build(n=n, **params)
     return mod.build(dim=dim, n=n, **params)

@@ -45,6 +45,50 @@ def _is_int(s):
     return abs(s - round(s)) < 1e-9
 
 
+def _layout(dim, n, L, R, n_cross):
+    """Layer counts, spacings and cross counts of both sides (no arrays: also the particle count)."""
+    q = L[0] / R[0]                      # density ratio
+    s = q ** (1.0 / dim)                 # spacing ratio dx_R / dx_L on square-ish cells
+    dense_left = q >= 1.0
+    sd = s if dense_left else 1.0 / s    # >= 1
+    # layers along x on each side
+    n_sparse = max(1, int(round(n / (1.0 + sd))))
+    n_dense = int(round(sd * n_sparse)) if _is_int(sd) else n - n_sparse
+    n_dense = max(1, n_dense)
+    dx_dense = 0.5 / n_dense
+    rho_dense, rho_sparse = (L[0], R[0]) if dense_left else (R[0], L[0])
+    if dim == 1:
+        ny_dense = ny_sparse = 1
+        width = 1.0
+    else:
+        ny_sparse = DEFAULT_N_CROSS[dim] if n_cross is None else int(n_cross)
+        if ny_sparse < 1:
+            raise ValueError(f"n_cross={n_cross!r} must be >= 1")
+        ny_dense = max(1, int(round(ny_sparse * sd)))
+        width = ny_dense * dx_dense
+    m = rho_dense * dx_dense * (width / ny_dense) ** (dim - 1)
+    dx_sparse = m / (rho_sparse * (width / ny_sparse) ** (dim - 1))
+    n_sparse = max(1, int(round(0.5 / dx_sparse)))
+    if dense_left:
+        nL, nR, dxL, dxR, nyL, nyR = n_dense, n_sparse, dx_dense, dx_sparse, ny_dense, ny_sparse
+    else:
+        nL, nR, dxL, dxR, nyL, nyR = n_sparse, n_dense, dx_sparse, dx_dense, ny_sparse, ny_dense
+    return nL, nR, dxL, dxR, nyL, nyR, dense_left, dx_dense, width, m
+
+
+def count(dim, n, left, right, boundary="periodic", n_cross=None, wall=0.1):
+    """The particle count :func:`build_tube` gives, from the layer arithmetic alone."""
+    L, R = _check_state("left", left), _check_state("right", right)
+    nL, nR, dxL, dxR, nyL, nyR, *_ = _layout(dim, int(n), L, R, n_cross)
+    cross = 1 if dim == 1 else dim - 1
+    if boundary == "periodic":
+        return int(2 * nL * nyL ** cross + 2 * nR * nyR ** cross) if dim > 1 else int(2 * nL + 2 * nR)
+    kL, kR = int(math.ceil(wall / dxL)), int(math.ceil(wall / dxR))
+    if dim == 1:
+        return int(nL + kL + nR + kR)
+    return int((nL + kL) * nyL ** cross + (nR + kR) * nyR ** cross)
+
+
 def build_tube(name, dim, n, left, right, gamma, t_end, boundary="periodic", n_cross=None,
                wall=0.1, window=0.4, smooth=0.0, description=""):
     """Equal-mass shock tube with a Riemann problem at x = 0 (see the module docstring).
@@ -89,32 +133,7 @@ def build_tube(name, dim, n, left, right, gamma, t_end, boundary="periodic", n_c
     L, R = _check_state("left", left), _check_state("right", right)
     if not (window > 0 and smooth >= 0 and wall > 0):
         raise ValueError(f"need window > 0, smooth >= 0, wall > 0; got {window}, {smooth}, {wall}")
-    q = L[0] / R[0]                      # density ratio
-    s = q ** (1.0 / dim)                 # spacing ratio dx_R / dx_L on square-ish cells
-    dense_left = q >= 1.0
-    sd = s if dense_left else 1.0 / s    # >= 1
-    # layers along x on each side
-    n_sparse = max(1, int(round(n / (1.0 + sd))))
-    n_dense = int(round(sd * n_sparse)) if _is_int(sd) else n - n_sparse
-    n_dense = max(1, n_dense)
-    dx_dense = 0.5 / n_dense
-    rho_dense, rho_sparse = (L[0], R[0]) if dense_left else (R[0], L[0])
-    if dim == 1:
-        ny_dense = ny_sparse = 1
-        width = 1.0
-    else:
-        ny_sparse = DEFAULT_N_CROSS[dim] if n_cross is None else int(n_cross)
-        if ny_sparse < 1:
-            raise ValueError(f"n_cross={n_cross!r} must be >= 1")
-        ny_dense = max(1, int(round(ny_sparse * sd)))
-        width = ny_dense * dx_dense
-    m = rho_dense * dx_dense * (width / ny_dense) ** (dim - 1)
-    dx_sparse = m / (rho_sparse * (width / ny_sparse) ** (dim - 1))
-    n_sparse = max(1, int(round(0.5 / dx_sparse)))
-    if dense_left:
-        nL, nR, dxL, dxR, nyL, nyR = n_dense, n_sparse, dx_dense, dx_sparse, ny_dense, ny_sparse
-    else:
-        nL, nR, dxL, dxR, nyL, nyR = n_sparse, n_dense, dx_sparse, dx_dense, ny_sparse, ny_dense
+    nL, nR, dxL, dxR, nyL, nyR, dense_left, dx_dense, width, m = _layout(dim, n, L, R, n_cross)
     LL, LR = nL * dxL, nR * dxR
     cross_lo, cross_hi = [0.0] * (dim - 1), [width] * (dim - 1)
 

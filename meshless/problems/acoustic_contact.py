@@ -272,6 +272,12 @@ def build(dim=1, n=None, contrast=4.0, p0=P0, gamma=GAMMA, amp=AMP, t_end=None, 
         if abs(n * contrast - round(n * contrast)) > 1e-9:
             raise ValueError(f"n x contrast = {n * contrast} must be an integer (equal masses)")
         width = 0.04 if width is None else float(width)
+        x0 = float(x0)
+        if not (np.isfinite(width) and width > 0):
+            raise ValueError(f"width={width!r} must be a positive pulse width (e.g. 0.04)")
+        if not (-1.0 < x0 < 0.0):
+            raise ValueError(f"x0={x0!r} is outside the light medium [-1, 0) of the 1D box "
+                             "[-1, 1): the pulse must start left of the contact, e.g. x0=-0.5")
         x, v, m, u, rho, box, exact, metric, info = _build_1d(n, contrast, p0, gamma, amp,
                                                               float(x0), width, t_end)
         t_end = 1.0 if t_end is None else float(t_end)

@@ -130,8 +130,6 @@ def build(dim=2, n=None, gamma=5.0 / 3.0, t_end=1.0, lattice_kind="square", laye
         ``reference`` = the steady initial profile; ``metrics`` holds ``vphi`` (-> ``l1_vphi``,
         ``l1_vphi_particles``).
     """
-    if dim == 1:
-        dim = 2
     if dim not in (2, 3):
         raise ValueError(f"dim={dim!r}: the Gresho vortex is 2D (or a 3D tube, dim=3)")
     n = N_DEFAULT if n is None else int(n)

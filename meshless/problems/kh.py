@@ -248,8 +248,6 @@ def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=N
         ``metrics`` holds ``mode`` (-> ``M``); no exact reference (``reference`` is None); the
         grid reference is :func:`meshless.reference.grid.kh_reference`.
     """
-    if dim == 1:
-        dim = 2
     if dim not in (2, 3):
         raise ValueError(f"dim={dim!r}: the KH test is 2D (or a 3D slab, dim=3)")
     if variant not in ("mcnally", "sharp"):

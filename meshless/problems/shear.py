@@ -165,14 +165,26 @@ def build(dim=2, n=None, GM=1.0, sigma=1.0, pressure=1e-6, gamma=5.0 / 3.0, orbi
         ``accel`` = the point mass; ``reference`` = the initial (steady) state by position;
         ``metrics`` holds ``disc``; ``params["orbit"]`` is the period at r = 1.
     """
-    if dim == 1:
-        dim = 2
     if dim != 2:
         raise ValueError(f"dim={dim!r}: the Keplerian disc is 2D")
     n = N_DEFAULT if n is None else int(n)
     if n < 16:
         raise ValueError(f"n={n} must be >= 16 (lattice cells across the disc diameter 4)")
-    if not (GM > 0 and sigma > 0 and pressure > 0 and gamma > 1 and box_size > 2 * FORCE_RANGE[1]):
+    try:
+        r_lo, r_hi = (float(r) for r in force_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"force_range={force_range!r} must be a pair (r_min, r_max), e.g. "
+                         f"{FORCE_RANGE}") from None
+    if not (np.isfinite(r_lo) and np.isfinite(r_hi) and 0 <= r_lo < r_hi):
+        raise ValueError(f"force_range={force_range!r} must be (r_min, r_max) with "
+                         f"0 <= r_min < r_max, e.g. {FORCE_RANGE}")
+    if not (r_lo <= R_IN and r_hi >= R_OUT):
+        raise ValueError(f"force_range={force_range!r} must cover the disc [{R_IN}, {R_OUT}] "
+                         "(outside it the gas would not orbit)")
+    if t_end is None and not (isinstance(orbits, (int, float)) and np.isfinite(orbits)
+                              and orbits > 0):
+        raise ValueError(f"orbits={orbits!r} must be a positive number of orbits (e.g. 10)")
+    if not (GM > 0 and sigma > 0 and pressure > 0 and gamma > 1 and box_size > 2 * r_hi):
         raise ValueError("need GM > 0, sigma > 0, pressure > 0, gamma > 1 and a box larger than "
                          "the disc (box_size > 4.2)")
     dx = 4.0 / n

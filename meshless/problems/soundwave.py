@@ -35,8 +35,11 @@ DIRECTIONS = ("x", "diagonal")
 def _wave_vector(direction, dim):
     if direction not in DIRECTIONS:
         raise ValueError(f"direction={direction!r}: choose 'x' (along the x axis) or 'diagonal'")
+    if direction != "x" and dim == 1:
+        raise ValueError(f"direction={direction!r} needs dim >= 2; a 1D wave runs along x "
+                         "(direction='x')")
     k = np.zeros(dim)
-    if direction == "x" or dim == 1:
+    if direction == "x":
         k[0] = 2.0 * np.pi
     else:
         k[:2] = 2.0 * np.pi

@@ -42,7 +42,7 @@ def build(dim=2, n=None, contrast=4.0, p0=2.5, velocity=(0.0, 0.0), gamma=5.0 / 
     Parameters
     ----------
     dim : int
-        2 (the test is two-dimensional; ``dim=1`` is taken to mean the default 2).
+        2 (the test is two-dimensional; any other dim is a ValueError).
     n : int, optional
         Outer (rho = 1) particles per side of the box, a multiple of 4 so the square's edges fall
         midway between lattice rows; default 32. The square holds n x n particles (spacing
@@ -65,8 +65,6 @@ def build(dim=2, n=None, contrast=4.0, p0=2.5, velocity=(0.0, 0.0), gamma=5.0 / 
     meshless.problems.Problem
         ``metrics`` holds ``square`` (-> shape_error, blip).
     """
-    if dim == 1:
-        dim = 2
     if dim != 2:
         raise ValueError(f"the square test is 2D; got dim={dim!r}")
     n = N_DEFAULT if n is None else int(n)

@@ -45,7 +45,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["METHODS", "MassSolver", "ilu", "pcg"]
+from meshless.errors import ConvergenceError, check_maxiter, warn_convergence
+
+__all__ = ["METHODS", "MassSolver", "ilu", "pcg", "check_maxiter", "report_convergence",
+           "HARD_RESIDUAL"]
 
 METHODS = ("lu", "cg", "cg-ilu", "lumped", "particle")
 
@@ -60,6 +63,47 @@ class SolveStats:
     residual: float = 0.0
     cond: float = float("nan")
     solves: int = 0
+    #: columns that stopped at ``maxiter`` above their goal max(tol ||b||, atol)
+    unconverged: int = 0
+    #: the largest final residual relative to the column's scale max(||b||, atol / tol), the
+    #: quantity compared with ``tol`` (converged: <= tol) and with :data:`HARD_RESIDUAL`
+    scaled: float = 0.0
+
+
+#: hard threshold of a CG mass solve: a final residual at or above this fraction of the
+#: right-hand side's scale (1: no better than the zero start) is a ConvergenceError, not a warning
+HARD_RESIDUAL = 1.0
+
+
+def report_convergence(sim, stats, method, tol, maxiter, hard=HARD_RESIDUAL):
+    """Say so when a step's CG mass solves stopped above their tolerance.
+
+    ``stats["unconverged"]`` maps each solve that hit ``maxiter`` above its goal ("kinematics":
+    Phi c = v, "forces": Phi^T g = f) to its largest final residual relative to the
+    right-hand side's scale (``SolveStats.scaled``).  At or above ``hard`` the iterate is no
+    better than no solve at all: a :class:`~meshless.errors.ConvergenceError`.  Otherwise a
+    :class:`~meshless.errors.ConvergenceWarning` naming the solve, the residual, the step and
+    the fix, once per solve and run (the run's ``info["warnings"]`` keeps one line per solve,
+    updated with the count of steps and the worst residual:
+    :func:`meshless.errors.warn_convergence`).
+    """
+    bad = stats.get("unconverged")
+    if not bad:
+        return
+    where = f"step {sim.steps} (t={sim.t:.6g})"
+    for solve, res in sorted(bad.items()):
+        key = f"efg mass solve ({solve}, mass={method!r})"
+        if not (res < hard):
+            raise ConvergenceError(
+                f"{key} stopped at maxiter={maxiter} with relative residual {res:.3g} >= "
+                f"{hard:g} at {where}: the solve made no progress and its answer would be "
+                "wrong; raise maxiter (default 2000) or use mass='lu'",
+                t=sim.t, quantity="residual", value=float(res))
+        msg = (f"{key} stopped at maxiter={maxiter} with relative residual {{res:.3g}} > "
+               f"tol={tol:g} at {{first}} ({{count}} evaluation(s) so far, worst residual "
+               "{worst:.3g}); the forces and rates are inexact: raise maxiter (default 2000) "
+               "or use mass='lu'")
+        warn_convergence(sim, key, msg, float(res), where, stacklevel=4)
 
 
 #: ILU(Phi) settings of the cg-ilu preconditioner (docs/methods/efg-hydro.md: drop 1e-4 / fill 4
@@ -114,20 +158,24 @@ def pcg(matvec, precond, b, tol, maxiter, atol=0.0):
     tol : relative residual target
     atol : absolute residual floor per column ((k,) or scalar): a right-hand side that is
         round-off of a cancelling sum needs no more than that
-    maxiter : iteration cap (a column that does not converge keeps its last iterate)
+    maxiter : iteration cap, an int >= 1 (a column that does not converge keeps its last
+        iterate and is counted in ``stats.unconverged``)
 
     Returns
     -------
     x : (N, k)
     stats : SolveStats (iterations = summed over the columns, solves = the number of columns,
-        residual = the largest final relative residual, cond = Lanczos estimate of the first
-        column's operator)
+        residual = the largest final relative residual ||r|| / ||b||, cond = Lanczos estimate of
+        the first column's operator, unconverged = columns above their goal at ``maxiter``,
+        scaled = the largest ||r|| / max(||b||, atol / tol))
     """
+    maxiter = check_maxiter(maxiter, "pcg maxiter")
     b = np.asarray(b, dtype=float)
     n, k = b.shape
     x = np.zeros_like(b)
     bn = np.sqrt((b * b).sum(axis=0))
     goal = np.maximum(tol * bn, atol)
+    ref = goal / tol                     # the column's scale max(||b||, atol / tol)
     active = bn > goal
     r = b.copy()
     rel = np.zeros(k)
@@ -165,7 +213,12 @@ def pcg(matvec, precond, b, tol, maxiter, atol=0.0):
             betas.append(float(beta[col]))
         rz = np.where(active, rz_new, rz)
         p = np.where(active, z + beta * p, p)
-    return x, SolveStats(int(its.sum()), float(rel.max()), _lanczos_cond(alphas, betas), k)
+    rn = np.sqrt((r * r).sum(axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scaled = np.where(ref > 0, rn / np.where(ref > 0, ref, 1.0), 0.0)
+    left = active & ~(rn <= goal)
+    return x, SolveStats(int(its.sum()), float(rel.max()), _lanczos_cond(alphas, betas), k,
+                         int(left.sum()), float(scaled.max()))
 
 
 class MassSolver:
@@ -187,7 +240,7 @@ class MassSolver:
         self.phi = sp.csr_matrix(phi)
         self.phiT = self.phi.T                                # a CSC view
         self.m = np.asarray(m, dtype=float)
-        self.tol, self.maxiter = float(tol), int(maxiter)
+        self.tol, self.maxiter = float(tol), check_maxiter(maxiter)
         self.cond = float("nan")
         self.lu = None
         if method == "lu":

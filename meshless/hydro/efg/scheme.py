@@ -226,7 +226,7 @@ class EFG(Scheme):
         dim = sim.dim
         self.dim = dim
         order = p["order"]
-        if order not in (1, 2):
+        if isinstance(order, bool) or order not in (1, 2):
             raise ValueError(f"efg order={order!r}: the MLS basis order must be 1 (default) or 2")
         self.order = int(order)
         kappa = p["kappa"]
@@ -261,7 +261,7 @@ class EFG(Scheme):
         self.mass = ("lu" if dim == 1 else "cg-ilu") if mass is None else mass
         if self.mass not in efg_mass.METHODS:
             raise ValueError(f"efg mass={mass!r}: choose one of {', '.join(efg_mass.METHODS)}")
-        self.tol, self.maxiter = float(p["tol"]), int(p["maxiter"])
+        self.tol, self.maxiter = float(p["tol"]), efg_mass.check_maxiter(p["maxiter"], "efg maxiter")
         if not (0 < self.tol < 1):
             raise ValueError(f"efg tol={p['tol']!r} must be in (0, 1), e.g. 1e-10")
         self.ilu_every = int(p["ilu_every"])
@@ -408,7 +408,7 @@ class EFG(Scheme):
         mom = float(np.abs(Ftot.sum(axis=0)).max() / tot) if (acc is None and tot > 0) else 0.0
         self._t["force"] += t1 - t0 + (time.perf_counter() - t2)
         self._t["solve"] += t2 - t1
-        self._acc_stats(sf)
+        self._acc_stats(sf, "forces")
         return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom)
 
     def _balsara(self, fc, K, L, nrm, v, c, V, n):
@@ -456,13 +456,16 @@ class EFG(Scheme):
         dU = -ev["P"] * D + heat
         self._t["solve"] += t1 - t0
         self._t["force"] += time.perf_counter() - t1
-        self._acc_stats(sc)
+        self._acc_stats(sc, "kinematics")
         return dU, D, chat + vbar
 
-    def _acc_stats(self, s):
+    def _acc_stats(self, s, solve="mass"):
         self._stats["iterations"] += s.iterations
         self._stats["solves"] += s.solves
         self._stats["residual"] = max(self._stats["residual"], s.residual)
+        if s.unconverged:                      # efg_mass.report_convergence says so per step
+            bad = self._stats.setdefault("unconverged", {})
+            bad[solve] = max(bad.get(solve, 0.0), s.scaled)
 
     def _reset_counters(self):
         self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0}
@@ -493,6 +496,7 @@ class EFG(Scheme):
         ops = self._build(sim, x, V, precond=self._ilu if self.mass == "cg-ilu" else None)
         ev = self._stage(sim, ops, x, v, u, V, None, None, True)
         dU, D, _ = self._rates(sim, ops, ev, v)
+        efg_mass.report_convergence(sim, self._stats, self.mass, self.tol, self.maxiter)
         fc = ops.faces
         c = ev["c"]
         vsig = ops.face_max(np.maximum(c[fc.owner], c[fc.neigh]) - self.cQ * ev["comp"], c)
@@ -582,6 +586,7 @@ class EFG(Scheme):
         sim.dt_next, sim.dt_limiter, sim.vsig = float(dti[k]), k, vsig
         self._t["integrate"] += time.perf_counter() - ti
         total = time.perf_counter() - tt
+        efg_mass.report_convergence(sim, self._stats, self.mass, self.tol, self.maxiter)
         info = {"iterations": self._stats["iterations"], "residual": self._stats["residual"],
                 "solves": self._stats["solves"], "cond": self._cond_of(ops1, ops2),
                 "momentum_rate": max(e1["mom"], e2["mom"]), "builds": self._builds - builds0,

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshless.errors import Breakdown
+from meshless.errors import Breakdown, ConvergenceError, check_maxiter, warn_convergence
 from meshless.hydro.scheme import Scheme, register
 from meshless.hydro.sph.volume_element import forces, implicit_volume
 
@@ -125,6 +125,28 @@ class DISPH(ZYScheme):
         return (sim.gamma - 1.0) * sim.state.m * u      # = (p + pressure_shift) V
 
 
+#: hard threshold of ydisph's relaxation: a last relative change of Z at or above it means the
+#: iteration oscillates or diverges (p is off by O(1)): a ConvergenceError, not a warning
+RELAXATION_HARD = 1.0
+
+
+def _relaxation_unconverged(sim, kmax, res, tol):
+    """ydisph's relaxation ended at max_iter above tol: a ConvergenceWarning naming the residual
+    and the step (once per run, :func:`meshless.errors.warn_convergence`), a ConvergenceError at
+    or above :data:`RELAXATION_HARD`."""
+    where = f"step {sim.steps} (t={sim.t:.6g})"
+    if not res < RELAXATION_HARD:
+        raise ConvergenceError(f"ydisph relaxation stopped at max_iter={kmax} with residual "
+                               f"{res:.3g} >= {RELAXATION_HARD:g} at {where}: it does not "
+                               "converge; use relax < 1 (under-relaxation) or a larger alpha",
+                               t=sim.t, quantity="residual", value=float(res))
+    warn_convergence(sim, "ydisph relaxation",
+                     f"ydisph relaxation stopped at max_iter={kmax} with residual {{res:.3g}} > "
+                     f"tol={tol:g} at {{first}} ({{count}} evaluation(s) so far, worst residual "
+                     "{worst:.3g}); raise max_iter or use relax < 1", float(res), where,
+                     stacklevel=5)
+
+
 @register
 class YDISPH(ZYScheme):
     """y = p^alpha, Z = y V with y_i = sum_j Z_j W_ij solved by under-relaxation (talk eqs. 6-8).
@@ -179,7 +201,7 @@ class YDISPH(ZYScheme):
                 break
             Z = Zn
         else:
-            sim.warn(f"ydisph relaxation stopped at max_iter={kmax} with residual {res:.3g} > tol={tol:g}")
+            _relaxation_unconverged(sim, kmax, res, tol)
         # the full pass (grad-h sums, div v) with the Z used: y here equals the last y^k bitwise
         s = sim.sums(x, v, Z, want_div=sim.av.needs_div)
         sim.state.extra["ydisph_ratio"] = Z / E
