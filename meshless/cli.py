@@ -13,7 +13,9 @@
     meshless plot runs/sod/final.npz --reference --out sod.png
 
 Exit status: 0 on success, 1 when a study case (or a study's report) failed, 2 for usage errors
-(including an ``--out`` folder that cannot be written, reported in one line before anything runs).
+(including an ``--out`` folder that cannot be written, reported in one line before anything runs,
+a run whose estimated memory exceeds the available memory or ``--max-memory``, and a
+MemoryError anywhere, each one line).
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ import argparse
 import sys
 import time
 import traceback
+import warnings
 
 __all__ = ["main", "build_parser"]
 
@@ -133,6 +136,9 @@ def build_parser():
     r.add_argument("--quiet", action="store_true",
                    help="no progress on stderr (a bar on a terminal, a line per tenth of the "
                         "run otherwise)")
+    r.add_argument("--max-memory", default=None, metavar="SIZE",
+                   help="refuse a run whose estimated memory exceeds SIZE (e.g. 4G, 512M; "
+                        "default: the machine's available memory), before allocating anything")
     r.add_argument("--engine", choices=("auto", "compiled", "python"), default="auto",
                    help="who advances the step: the compiled step loop where it applies "
                         "(auto, default; ssph, ssph-ac, disph), always Python, or compiled "
@@ -288,12 +294,43 @@ def _cmd_plot(args):
 def _cmd_run(args):
     try:
         from meshless.hydro import run_cli
+        from meshless.hydro import memory as hydro_memory
     except ImportError as exc:
         print(f"meshless run: meshless.hydro.run_cli is not available ({exc}); the hydro "
               "module is missing or incomplete in this installation", file=sys.stderr)
         return 2
-    rc = run_cli(args)
+    from meshless import memory
+    try:   # the memory of the whole run, from the particle count alone: nothing is allocated
+        max_memory = getattr(args, "max_memory", None)
+        if max_memory is not None:
+            memory.LIMIT = memory.parse_size(max_memory)
+        hydro_memory.check(args.problem, args.scheme, dim=args.dim, n=args.n,
+                           neighbours=args.neighbours, max_memory=max_memory,
+                           what=f"meshless run {args.problem} --n {args.n}"
+                                + (f" --dim {args.dim}" if args.dim else "")
+                                + f" --scheme {args.scheme}")
+    except ValueError as exc:
+        print(f"meshless run: error: {exc}", file=sys.stderr)
+        return 2
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            rc = run_cli(args)
+        finally:
+            _print_warnings("meshless run", caught)
     return int(rc or 0)
+
+
+def _print_warnings(prefix, caught):
+    """Each distinct warning of a run once, one line each (not Python's file:line form)."""
+    seen = set()
+    for w in caught:
+        text = str(w.message)
+        if text in seen:
+            continue
+        seen.add(text)
+        kind = w.category.__name__
+        print(f"{prefix}: warning ({kind}): {text}", file=sys.stderr)
 
 
 def main(argv=None):
@@ -304,16 +341,17 @@ def main(argv=None):
     except SystemExit as exc:  # --help, --version, usage errors
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 2)
-    if args.command == "study":
-        return _cmd_study(args)
-    if args.command == "run":
-        return _cmd_run(args)
-    if args.command == "report":
-        return _cmd_report(args)
-    if args.command == "plot":
-        return _cmd_plot(args)
-    parser.print_help()
-    return 2
+    commands = {"study": _cmd_study, "run": _cmd_run, "report": _cmd_report, "plot": _cmd_plot}
+    if args.command not in commands:
+        parser.print_help()
+        return 2
+    try:
+        return commands[args.command](args)
+    except MemoryError as exc:   # anywhere: one line, exit 2 (issue 17)
+        detail = str(exc) or "the allocation failed"
+        print(f"meshless {args.command}: error: out of memory ({detail}); lower the resolution "
+              "(--n) or free memory", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

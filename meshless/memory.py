@@ -16,6 +16,11 @@ import re
 __all__ = ["available", "check", "parse_size", "fmt", "problem_bytes", "MemoryEstimateError"]
 
 
+#: a process-wide limit in bytes used when a check is given no ``max_memory`` (``meshless run
+#: --max-memory`` sets it, so the problem builder honours it too); None: MemAvailable
+LIMIT = None
+
+
 class MemoryEstimateError(ValueError):
     """A run or problem refused before allocation: its estimated memory exceeds the limit.
 
@@ -88,8 +93,10 @@ def check(estimate, count, what, max_memory=None, fix=None, n=None, dim=None):
     The message names ``what``, the particle count, the estimate, the limit and the fix.
     Unknown available memory (no /proc/meminfo) and no ``max_memory``: nothing is refused.
     """
+    if max_memory is None and LIMIT is not None:
+        max_memory = LIMIT
     if max_memory is not None:
-        limit, source = parse_size(max_memory), "the limit max_memory"
+        limit, source = parse_size(max_memory), "the limit max_memory (--max-memory)"
     else:
         limit, source = available(), "the available memory (MemAvailable)"
     if limit is None or estimate <= limit:

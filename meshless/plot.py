@@ -26,6 +26,58 @@ from meshless import io as _io
 __all__ = ["plot_snapshot", "rebuild_problem"]
 
 
+#: the largest PNG drawn, in pixels (``--dpi 100000`` asked matplotlib for 7.5e11)
+MAX_PIXELS = 50_000_000
+
+#: per-particle arrays a snapshot may hold (each must have one entry, or one row, per particle)
+_PER_PARTICLE = ("x", "v", "m", "u", "rho", "p", "H", "Z", "y", "V", "alpha_visc", "c", "a",
+                 "du", "fixed")
+
+
+def check_arrays(arrays, where):
+    """The snapshot's particle count and dimension, after checking every array against them.
+
+    ``m`` fixes the count N (a 1-D array with N >= 1 entries); ``x`` must be (N,) or (N, dim)
+    with dim 1-3; ``v`` N x dim entries; every other per-particle array N entries (or N rows).
+    Each violation is one ValueError naming the file (``where``) and the field: a snapshot whose
+    arrays disagree is refused, never drawn (issue 17: a 2D rho of 10 entries for 200 particles
+    was drawn without a word).
+    """
+    def num(key):
+        a = np.asarray(arrays[key])
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"{where}: field {key!r} holds {a.dtype} values, not numbers")
+        return a
+
+    m = num("m")
+    if m.ndim != 1 or m.size == 0:
+        raise ValueError(f"{where}: field 'm' has shape {m.shape}; the masses must be a 1-D array "
+                         "with one entry per particle")
+    n = m.size
+    x = num("x")
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2 or x.shape[0] != n or x.shape[1] not in (1, 2, 3):
+        raise ValueError(f"{where}: field 'x' has shape {x.shape} for {n} particles (len(m)); "
+                         f"positions must be ({n},) or ({n}, dim) with dim 1, 2 or 3")
+    dim = x.shape[1]
+    for key in _PER_PARTICLE:
+        if key in ("x", "m") or key not in arrays:
+            continue
+        a = num(key)
+        if key in ("v", "a"):
+            ok = a.size == n * dim and (a.ndim == 1 and dim == 1 or a.shape == (n, dim))
+            want = f"({n}, {dim})"
+        else:
+            ok = a.shape == (n,)
+            want = f"({n},)"
+        if not ok:
+            raise ValueError(f"{where}: field {key!r} has shape {a.shape}, expected {want} for "
+                             f"{n} particles in {dim}D: the snapshot's arrays disagree (a "
+                             "truncated or hand-edited file); write it again")
+    return n, dim
+
+
 def rebuild_problem(meta):
     """The ``meshless.problems.Problem`` a snapshot was computed from (from its meta).
 
@@ -40,10 +92,22 @@ def rebuild_problem(meta):
         raise ValueError("the snapshot's meta names no problem (it was not written by "
                          "meshless run); plot it without --reference")
     args = meta.get("problem_args")
+    field = "problem_args"
     if not isinstance(args, dict):
         params = meta.get("problem_params") or {}
-        args = {k: params[k] for k in ("n", "dim") if k in params}
-    return problems.get(name, **args)
+        field = "problem_params"
+        args = {k: params[k] for k in ("n", "dim") if k in params} if isinstance(params, dict) else {}
+    if not isinstance(name, str):
+        raise ValueError(f"the snapshot's meta field 'problem' is {name!r}, not a problem name; "
+                         "plot it without --reference")
+    try:
+        return problems.get(name, **args)
+    except TypeError as exc:     # an argument the problem's builder does not take
+        raise ValueError(f"the snapshot's meta field {field!r} = {args!r} does not build problem "
+                         f"{name!r} ({exc}); plot it without --reference") from None
+    except ValueError as exc:
+        raise ValueError(f"the snapshot's meta field {field!r} = {args!r} does not build problem "
+                         f"{name!r}: {exc}; plot it without --reference") from None
 
 
 def _scalar(meta, key, default=None):
@@ -51,10 +115,9 @@ def _scalar(meta, key, default=None):
     return float(v) if isinstance(v, (int, float)) else default
 
 
-def _profile(fig, arrays, meta, reference):
+def _profile(fig, arrays, meta, prob):
     x = np.asarray(arrays["x"], dtype=float).reshape(len(arrays["m"]), -1)
     t = _scalar(meta, "t", 0.0)
-    prob = rebuild_problem(meta) if reference else None
     params = meta.get("problem_params") or {}
     xs = x[:, 0]
     if prob is not None:
@@ -124,7 +187,10 @@ def plot_snapshot(snapshot, out=None, reference=False, dpi=110):
     ------
     ValueError
         An unreadable snapshot (one line naming the file), one without positions or densities,
-        ``reference`` for a problem without a reference solution.
+        one whose arrays disagree in length or shape (:func:`check_arrays`, naming the field),
+        meta ``problem_args`` that do not build the problem with ``reference``, ``reference``
+        for a problem without a reference solution, a ``dpi`` whose image exceeds
+        :data:`MAX_PIXELS`.
     """
     snapshot = pathlib.Path(snapshot)
     arrays, meta = _io.load_snapshot(snapshot)
@@ -132,8 +198,25 @@ def plot_snapshot(snapshot, out=None, reference=False, dpi=110):
     if missing:
         raise ValueError(f"{snapshot} holds no {', '.join(missing)} arrays: not a snapshot of a "
                          "meshless run (arrays x, v, m, u, rho, p)")
+    if isinstance(dpi, bool) or not isinstance(dpi, (int, float)) or not dpi > 0:
+        raise ValueError(f"dpi={dpi!r} must be a positive number (default 110)")
+    n, dim = check_arrays(arrays, snapshot)
     m = np.asarray(arrays["m"])
-    dim = np.asarray(arrays["x"]).reshape(len(m), -1).shape[1]
+    size = (10.0, 7.5) if dim == 1 else (11.0, 4.8)
+    pixels = size[0] * size[1] * float(dpi) ** 2
+    if pixels > MAX_PIXELS:
+        best = int((MAX_PIXELS / (size[0] * size[1])) ** 0.5)
+        raise ValueError(f"{snapshot}: dpi={dpi} gives a {size[0] * dpi:.0f} x {size[1] * dpi:.0f} "
+                         f"pixel image ({pixels:.3g} pixels), above the cap of {MAX_PIXELS:.3g}: "
+                         f"use dpi <= {best}")
+    if reference:
+        try:
+            prob = rebuild_problem(meta)
+        except ValueError as exc:
+            raise ValueError(f"{snapshot}: {exc}") from None
+        if prob.dim != dim:
+            raise ValueError(f"{snapshot}: the snapshot is {dim}D but its meta rebuilds a "
+                             f"{prob.dim}D {prob.name!r}; plot it without --reference")
     if out is None:
         out = snapshot.with_suffix(".png")
     out = pathlib.Path(out)
@@ -146,16 +229,15 @@ def plot_snapshot(snapshot, out=None, reference=False, dpi=110):
     title = " / ".join(str(s) for s in (meta.get("problem"), scheme) if s)
     title += (f" at t = {t:.4g}" if t is not None else "") + f"  ({len(m)} particles)"
     if dim == 1:
-        fig = plt.figure(figsize=(10, 7.5))
+        fig = plt.figure(figsize=size)
         if reference:
-            prob = rebuild_problem(meta)
             if prob.reference is None:
                 plt.close(fig)
                 raise ValueError(f"problem {prob.name!r} has no reference solution; plot it "
                                  "without --reference")
-        _profile(fig, arrays, meta, reference)
+        _profile(fig, arrays, meta, prob if reference else None)
     else:
-        fig = plt.figure(figsize=(11, 4.8))
+        fig = plt.figure(figsize=size)
         _maps(fig, arrays, meta)
     fig.suptitle(title.strip())
     fig.tight_layout()

@@ -16,6 +16,18 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def _constants(obj, *names):
+    """Store each named constant of a frozen EOS as a float, refusing what is not a real number
+    (issue 17: ``StiffenedGas("7", 1)`` raised numpy's TypeError, not a sentence)."""
+    import numbers
+    for k in names:
+        val = getattr(obj, k)
+        if isinstance(val, bool) or not isinstance(val, (numbers.Real, np.floating, np.integer)):
+            raise ValueError(f"{type(obj).__name__}: {k}={val!r} must be a real number, not a "
+                             f"{type(val).__name__}")
+        object.__setattr__(obj, k, float(val))
+
+
 @dataclass(frozen=True)
 class IdealGas:
     """Ideal gas with ratio of specific heats ``gamma`` (> 1).
@@ -32,6 +44,7 @@ class IdealGas:
     gamma: float
 
     def __post_init__(self):
+        _constants(self, "gamma")
         if not (np.isfinite(self.gamma) and self.gamma > 1.0):
             raise ValueError(f"gamma = {self.gamma!r}: an ideal gas needs gamma > 1 (e.g. 5/3 or 1.4)")
 
@@ -92,6 +105,7 @@ class StiffenedGas:
     p_inf: float = 0.0
 
     def __post_init__(self):
+        _constants(self, "gamma", "p_inf")
         if not (np.isfinite(self.gamma) and self.gamma > 1.0):
             raise ValueError(f"gamma = {self.gamma!r}: a stiffened gas needs gamma > 1 (e.g. 4.4 "
                              "or 7 for water)")
@@ -151,11 +165,18 @@ class Tait:
     p_b: float = 0.0
 
     def __post_init__(self):
+        _constants(self, "gamma", "rho0", "c0", "p_b")
         if not (np.isfinite(self.gamma) and self.gamma > 1.0):
             raise ValueError(f"gamma = {self.gamma!r}: the Tait equation needs gamma > 1 (7 for "
                              "water)")
-        if not (self.rho0 > 0 and self.c0 > 0 and np.isfinite(self.rho0 * self.c0)):
+        if not (self.rho0 > 0 and self.c0 > 0 and np.isfinite(self.rho0) and np.isfinite(self.c0)):
             raise ValueError(f"rho0 = {self.rho0!r}, c0 = {self.c0!r} must be positive and finite")
+        with np.errstate(over="ignore"):
+            B = np.float64(self.c0) ** 2 * self.rho0 / self.gamma
+        if not (np.isfinite(B) and B < np.finfo(float).max * 1e-10):
+            raise ValueError(f"c0 = {self.c0!r} with rho0 = {self.rho0!r} gives B = c0^2 rho0 / "
+                             f"gamma = {float(B):.3g}: the pressures B (rho/rho0)^gamma and the "
+                             "energies would overflow; use a c0 about 10 x the largest flow speed")
         if not (np.isfinite(self.p_b) and 0.0 <= self.p_b <= self.B):
             raise ValueError(f"p_b = {self.p_b!r} must lie in [0, B = {self.B:.6g}] (background "
                              "pressure)")

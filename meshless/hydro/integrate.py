@@ -51,8 +51,12 @@ def validate_problem(problem) -> dict:
 
     ``problem`` needs ``box`` (a :class:`~meshless.geometry.Box` or None), ``x`` (N, dim) with
     dim 1-3, ``v`` (N, dim), ``m`` and ``u`` ((N,) or a scalar, broadcast), ``gamma``, and
-    optionally ``fixed`` (N,) bool.  Every error names the field, the offending particle or
-    shape, and the fix (issue 11: "validate once where a run starts").
+    optionally ``fixed`` (N,) bool (not all True), ``rho`` (the nominal density: (N,) or a
+    scalar, positive and finite), ``accel`` (a callable whose value at t = 0 is finite and of
+    N x dim entries) and ``eos`` (an equation-of-state object; with ``rho``, every moving
+    particle's sound speed must be positive: a stiffened gas below its floor is named here, not
+    as a time step of inf).  Every error names the field, the offending particle or shape, and
+    the fix (issues 11 and 17: "validate once where a run starts").
 
     Returns
     -------
@@ -124,6 +128,73 @@ def validate_problem(problem) -> dict:
         fixed = np.asarray(fixed, dtype=bool)
         if fixed.shape != (n,):
             raise ValueError(f"problem {name!r}: fixed has shape {fixed.shape}, expected ({n},)")
+        if fixed.all():
+            raise ValueError(f"problem {name!r}: every one of the {n} particles is fixed, so "
+                             "nothing can move and no time step exists; mark only the wall "
+                             "particles fixed (fixed=None for none)")
+    rho = getattr(problem, "rho", None)
+    if rho is not None:      # the nominal density of the first H guess (and efg's volumes)
+        try:
+            rho = np.array(rho, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"problem {name!r}: rho (nominal density) is not numeric ({exc})") \
+                from None
+        if rho.ndim == 0:
+            rho = np.full(n, float(rho))
+        if rho.shape != (n,):
+            raise ValueError(f"problem {name!r}: rho (nominal density) has shape {rho.shape}, "
+                             f"expected ({n},) or a scalar")
+        bad = ~(np.isfinite(rho) & (rho > 0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"problem {name!r}: rho (nominal density) of particle {i} is "
+                             f"{float(rho[i])!r}; it must be positive and finite (or rho=None: "
+                             "the first H is then guessed from the box volume)")
+    accel = getattr(problem, "accel", None)
+    if accel is not None:
+        if not callable(accel):
+            raise ValueError(f"problem {name!r}: accel is a {type(accel).__name__}, not a "
+                             "callable accel(x, t) -> (N, dim) (or None for no external force)")
+        try:
+            a0 = np.asarray(accel(np.array(x), 0.0), dtype=np.float64)
+        except Exception as exc:   # noqa: BLE001 -- the user's function: say which one failed
+            raise ValueError(f"problem {name!r}: accel(x, t=0) raised {type(exc).__name__}: "
+                             f"{exc}; it must take positions (N, dim) and a time") from None
+        if a0.size != n * dim:
+            raise ValueError(f"problem {name!r}: accel(x, t=0) returned shape {a0.shape}, "
+                             f"expected ({n}, {dim})")
+        a0 = a0.reshape(n, dim)
+        bad = ~np.all(np.isfinite(a0), axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"problem {name!r}: accel(x, t=0) of particle {i} is "
+                             f"{a0[i].tolist()!r} at x={x[i].tolist()}; the external "
+                             "acceleration must be finite")
+    eos = getattr(problem, "eos", None)
+    if eos is not None:
+        missing = [k for k in ("gamma", "pressure", "sound_speed") if not hasattr(eos, k)]
+        if isinstance(eos, str) or missing:
+            raise ValueError(f"problem {name!r}: eos={eos!r} is not an equation of state (it "
+                             f"has no {', '.join(missing) or 'pressure'}); give an object such as "
+                             "meshless.hydro.eos.StiffenedGas(7, 100) or Tait(), or None for "
+                             "the ideal gas of gamma")
+        if rho is not None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                c0 = np.asarray(eos.sound_speed(rho, u), dtype=np.float64).reshape(-1)
+            mv = np.ones(n, bool) if fixed is None else ~fixed
+            bad = mv & ~(np.isfinite(c0) & (c0 > 0)) if c0.size == n else None
+            if bad is not None and bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                floor = ""
+                shift = float(getattr(eos, "pressure_shift", 0.0) or 0.0)
+                if shift > 0:
+                    floor = (f"; with this {type(eos).__name__} u must exceed "
+                             f"p_inf / rho = {float(getattr(eos, 'p_inf', shift)) / rho[i]:.6g} "
+                             "(the pressure floor p > -p_inf)")
+                raise ValueError(f"problem {name!r}: particle {i} has sound speed "
+                                 f"{float(c0[i])!r} at rho={float(rho[i])!r}, u={float(u[i])!r} "
+                                 f"under {eos!r}{floor}: the state is below the equation of "
+                                 "state's floor, so no time step exists")
     if box is not None:
         x = box.check(x, f"problem {name!r}: x")
     return {"x": np.ascontiguousarray(x), "v": v, "m": m, "u": u, "fixed": fixed}

@@ -19,6 +19,7 @@ import numpy as np
 
 from meshless import io as _io
 from meshless.errors import Breakdown
+from meshless.hydro import memory as _memory
 from meshless.hydro.integrate import Simulation, threads_for
 from meshless.hydro.state import PUBLIC, State
 
@@ -288,6 +289,7 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
         raise ValueError(f"step_budget={step_budget!r} must be positive (or None for no limit)")
     if dt is not None and not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt={dt!r} must be a positive time step")
+    _memory.check_run(problem, scheme, neighbours, skin)   # before the pair lists exist
     log = {k: [] for k in _LOG_KEYS}
     snaps = []
     snap_done = 0
@@ -476,7 +478,8 @@ def run_cli(args) -> int:
         print(f"meshless run: error: --out {out}: {err}", file=sys.stderr)
         return 2
     ext = ".h5" if fmt == "h5" else ".npz"
-    stale = sorted(p.name for p in out.glob(f"snapshot_*{ext}"))
+    stale = sorted(p.name for p in out.glob("snapshot_*")
+                   if p.suffix.lower() in (".npz", ".h5", ".hdf5"))   # of any format
     if stale:
         print(f"meshless run: warning: {out} holds {len(stale)} snapshot file(s) of an earlier run "
               f"({stale[0]} ...); this run overwrites those it writes, the others are not part "

@@ -197,7 +197,7 @@ def build_tube(name, dim, n, left, right, gamma, t_end, boundary="periodic", n_c
     v = np.zeros_like(x)
     v[:, 0] = vx
     params = dict(n=n, dim=dim, left=list(L), right=list(R), gamma=gamma, boundary=boundary,
-                  n_cross=None if dim == 1 else ny_sparse, wall=wall, window=window,
+                  n_cross=None if dim == 1 else (nyR if dense_left else nyL), wall=wall, window=window,
                   smooth=smooth, layers_left=nL, layers_right=nR, dx_left=dxL, dx_right=dxR,
                   cross_left=nyL, cross_right=nyR, width=width, length_left=LL,
                   length_right=LR, mass=m, mirror_plane=mirror, n_particles=int(len(x)))
