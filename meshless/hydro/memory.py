@@ -24,11 +24,12 @@ from meshless import memory as _mem
 __all__ = ["estimate", "check", "check_run", "BYTES_PER_PARTICLE", "BYTES_PER_PAIR", "BASE"]
 
 #: interpreter, numpy/scipy/numba and the compiled kernels (peak RSS of a tiny run)
-BASE = 260 * 2 ** 20
-#: bytes per particle by scheme (fitted; see the module docstring); other names: "default"
-BYTES_PER_PARTICLE = {"default": 2000, "mfm": 4000, "efg": 12000}
+BASE = 180 * 2 ** 20
+#: bytes per particle by scheme (fitted, about 10 % above the measured slopes, see the module
+#: docstring); other names: "default"
+BYTES_PER_PARTICLE = {"default": 900, "mfm": 1100, "efg": 13500}
 #: bytes per pair (CSR index, r, dx and the pair-length temporaries of one pass), by scheme
-BYTES_PER_PAIR = {"default": 100, "mfm": 200, "efg": 400}
+BYTES_PER_PAIR = {"default": 150, "mfm": 210, "efg": 110}
 #: neighbour numbers of the schemes whose default is not the engine's (kept in step by a test)
 _DEFAULT_NGB = {1: 8.0, 2: 32.0, 3: 64.0}
 

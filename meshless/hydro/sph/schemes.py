@@ -125,20 +125,18 @@ class DISPH(ZYScheme):
         return (sim.gamma - 1.0) * sim.state.m * u      # = (p + pressure_shift) V
 
 
-#: hard threshold of ydisph's relaxation: a last relative change of Z at or above it means the
-#: iteration oscillates or diverges (p is off by O(1)): a ConvergenceError, not a warning
-RELAXATION_HARD = 1.0
-
-
-def _relaxation_unconverged(sim, kmax, res, tol):
+def _relaxation_unconverged(sim, kmax, res, tol, prev=None):
     """ydisph's relaxation ended at max_iter above tol: a ConvergenceWarning naming the residual
-    and the step (once per run, :func:`meshless.errors.warn_convergence`), a ConvergenceError at
-    or above :data:`RELAXATION_HARD`."""
+    and the step (once per run, :func:`meshless.errors.warn_convergence`).  When it does not
+    contract -- its last change ``res`` not below the one before, ``prev`` -- it diverges or
+    oscillates and p is wrong, not merely inexact: a ConvergenceError.  (The size of the last
+    change is no hard threshold: from the warm start the first change is O(1) and the iteration
+    still converges.)"""
     where = f"step {sim.steps} (t={sim.t:.6g})"
-    if not res < RELAXATION_HARD:
-        raise ConvergenceError(f"ydisph relaxation stopped at max_iter={kmax} with residual "
-                               f"{res:.3g} >= {RELAXATION_HARD:g} at {where}: it does not "
-                               "converge; use relax < 1 (under-relaxation) or a larger alpha",
+    if prev is not None and not res < prev:
+        raise ConvergenceError(f"ydisph relaxation does not contract: its last change of Z went "
+                               f"from {prev:.3g} to {res:.3g} at max_iter={kmax}, {where}; use "
+                               "relax < 1 (under-relaxation) or a larger alpha",
                                t=sim.t, quantity="residual", value=float(res))
     warn_convergence(sim, "ydisph relaxation",
                      f"ydisph relaxation stopped at max_iter={kmax} with residual {{res:.3g}} > "
@@ -178,6 +176,9 @@ class YDISPH(ZYScheme):
         w = float(self.params["relax"])
         if not 0.0 < w <= 1.0:
             raise ValueError(f"ydisph relax={w!r} must be in (0, 1]")
+        check_maxiter(self.params["max_iter"], "ydisph max_iter")
+        if not 0.0 < float(self.params["tol"]) < 1.0:
+            raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-10")
         if "ydisph_ratio" not in sim.state.extra:
             sim.state.extra["ydisph_ratio"] = np.ones(sim.state.n)
 
@@ -186,8 +187,9 @@ class YDISPH(ZYScheme):
         a, w = self.alpha, float(self.params["relax"])
         tol, kmax = float(self.params["tol"]), int(self.params["max_iter"])
         Z = E * sim.state.extra["ydisph_ratio"]
-        res = np.inf
+        res = prev = np.inf
         for k in range(1, kmax + 1):
+            prev = res
             y = sim.sums(x, v, Z, want_div="y")["y"]
             if a == 1.0:
                 Zn = (1.0 - w) * Z + w * E
@@ -201,7 +203,7 @@ class YDISPH(ZYScheme):
                 break
             Z = Zn
         else:
-            _relaxation_unconverged(sim, kmax, res, tol)
+            _relaxation_unconverged(sim, kmax, res, tol, prev if kmax > 1 else None)
         # the full pass (grad-h sums, div v) with the Z used: y here equals the last y^k bitwise
         s = sim.sums(x, v, Z, want_div=sim.av.needs_div)
         sim.state.extra["ydisph_ratio"] = Z / E
