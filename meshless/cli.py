@@ -300,6 +300,14 @@ def _cmd_run(args):
               "module is missing or incomplete in this installation", file=sys.stderr)
         return 2
     from meshless import memory
+    limit0 = memory.LIMIT
+    try:
+        return _run_checked(args, run_cli, hydro_memory, memory)
+    finally:
+        memory.LIMIT = limit0           # --max-memory applies to this command only
+
+
+def _run_checked(args, run_cli, hydro_memory, memory):
     try:   # the memory of the whole run, from the particle count alone: nothing is allocated
         max_memory = getattr(args, "max_memory", None)
         if max_memory is not None:

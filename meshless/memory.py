@@ -86,11 +86,12 @@ def problem_bytes(count, dim) -> int:
     return int(count) * cols * 8 * _BUILD_COPIES
 
 
-def check(estimate, count, what, max_memory=None, fix=None, n=None, dim=None):
+def check(estimate, count, what, max_memory=None, fix=None, n=None, dim=None, base=0):
     """Refuse (:class:`MemoryEstimateError`, a ValueError) when ``estimate`` bytes exceed
     ``max_memory`` (bytes or a size string) or, without one, the available memory.
 
-    The message names ``what``, the particle count, the estimate, the limit and the fix.
+    The message names ``what``, the particle count, the estimate, the limit and the fix (the n
+    that fits, from ``n`` and ``dim``, with ``base`` bytes independent of n).
     Unknown available memory (no /proc/meminfo) and no ``max_memory``: nothing is refused.
     """
     if max_memory is None and LIMIT is not None:
@@ -101,10 +102,14 @@ def check(estimate, count, what, max_memory=None, fix=None, n=None, dim=None):
         limit, source = available(), "the available memory (MemAvailable)"
     if limit is None or estimate <= limit:
         return
-    if fix is None:
+    if fix is None and limit <= base:
+        fix = (f"the limit is below the {fmt(base)} that the interpreter and the compiled kernels "
+               "take before any particle: raise --max-memory / max_memory")
+    elif fix is None:
         fit = ""
         if n and dim:
-            fit = f" to about n={max(1, int(n * (limit / estimate) ** (1.0 / dim)))}"
+            ratio = (limit - base) / max(estimate - base, 1)
+            fit = f" to about n={max(1, int(n * ratio ** (1.0 / dim)))}"
         fix = (f"lower n{fit} (the count grows as n^{dim or 'dim'}), or raise --max-memory / "
                "max_memory if the estimate is too pessimistic for this machine")
     raise MemoryEstimateError(f"{what} has {count:,} particles and needs about {fmt(estimate)}, "

@@ -89,7 +89,7 @@ def check(problem, scheme="ssph", max_memory=None, what=None, **kw):
     label = what or (f"{problem!r} with {est['scheme']}" if isinstance(problem, str) else
                      f"problem {getattr(problem, 'name', 'run')!r} with {est['scheme']}")
     _mem.check(est["bytes"], est["count"], label, max_memory=max_memory, n=kw.get("n"),
-               dim=est["dim"])
+               dim=est["dim"], base=BASE)
     return est
 
 

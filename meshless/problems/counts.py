@@ -8,10 +8,10 @@ positions: :func:`particle_count` costs O(n) memory at most.
 
 Exact (equal to ``problems.get(...).n_particles``, checked over dims, sizes and parameters in
 ``tests/test_problem_counts.py``): the tubes (sod, strong_shock, any boundary, n_cross, states),
-contact and square (the two-density square lattices), soundwave, noh, kh and gresho on the
-square lattice, hydrostatic, free_surface, shear up to n = 20000.  Estimated (the disc's area over the cell area for shear
-beyond n = 20000; a formula from the layout for acoustic_contact, the hex lattices and kh's
-sharp variant, :func:`_approx`): within a few percent (the same test bounds it).
+contact and square (the two-density square lattices), soundwave, noh, kh (McNally) and gresho
+(square and hex lattices), hydrostatic, free_surface, shear up to n = 20000.  Estimated (the disc's area over the cell area for shear
+beyond n = 20000; a formula from the layout for acoustic_contact and kh's sharp variant,
+:func:`_approx`): within a few percent (the same test bounds it).
 """
 from __future__ import annotations
 
@@ -77,11 +77,19 @@ def _square(dim=None, n=None, contrast=4.0, side=0.5, **_):
     return _two_density(n, 2, contrast, {0: h, 1: h})
 
 
+def _hex(n, dim, lengths):
+    """Particles of ``lattice(n, box, "hex")`` from :func:`meshless.particles.hex_counts`."""
+    from meshless.geometry import Box
+    from meshless.particles import hex_counts
+    c = hex_counts(int(n), Box([0.0] * dim, list(lengths)))
+    return int(np.prod(c)) * (4 if dim == 3 else 1)
+
+
 def _soundwave(dim=1, n=None, kind="square", **_):
     from meshless.problems import soundwave
-    if kind != "square" and dim > 1:
-        return None
     n = soundwave.N_DEFAULT[dim] if n is None else int(n)
+    if kind == "hex" and dim > 1:
+        return _hex(n, dim, [1.0] * dim)
     return n ** dim
 
 
@@ -103,11 +111,10 @@ def _kh(dim=None, n=None, variant="mcnally", lattice="square", layers=None, **_)
 
 def _gresho(dim=None, n=None, lattice_kind="square", layers=8, **_):
     from meshless.problems import gresho
-    if lattice_kind != "square":
-        return None
     dim = 2 if dim is None else dim
     n = gresho.N_DEFAULT if n is None else int(n)
-    return n * n * (int(layers) if dim == 3 else 1)
+    per = _hex(n, 2, [1.0, 1.0]) if lattice_kind == "hex" else n * n
+    return per * (int(layers) if dim == 3 else 1)
 
 
 def _column(dim, n, height, width, walls):
