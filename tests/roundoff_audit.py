@@ -1,8 +1,8 @@
 """Round-off audit of the slow and full tiers (issue 17, Deliver 1): does an ulp move a pin?
 
 For each audited test quantity this reruns the test's own computation from the exact start and
-from starts whose every moving coordinate is moved by one ulp up or down
-(``studies/hydrostatic.py: perturb_ulp``, seeds 0, 1, ...), by wrapping
+from starts whose every moving coordinate is moved by one ulp of the box scale up or down
+(:func:`perturb_roundoff`, seeds 0, 1, ...), by wrapping
 ``meshless.problems.get`` so that every problem a study or test builds is perturbed, and
 prints / appends one JSON line per run::
 
@@ -28,15 +28,35 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 
+def perturb_roundoff(prob, seed):
+    """Move every coordinate of the moving particles up or down (at random, ``seed``) by one
+    ulp of the box's largest coordinate on that axis, spacing(max(|lo|, |hi|)).
+
+    Not ``perturb_ulp`` of studies/hydrostatic.py (one ulp of the coordinate itself): the
+    engine wraps positions into a periodic box, lo + mod(x - lo, L), and for a box with lo != 0
+    that rounding erases a perturbation smaller than an ulp of x - lo (measured: a shear disc
+    in [-4, 4]^2 and a Sod tube then ran bitwise as the exact start).  One ulp of the box scale
+    survives the wrap and is still round-off.
+    """
+    rng = np.random.default_rng(seed)
+    mv = np.ones(len(prob.m), bool) if prob.fixed is None else ~prob.fixed
+    x = np.array(prob.x, dtype=float)
+    scale = np.spacing(np.maximum(np.abs(prob.box.lo), np.abs(prob.box.hi)))
+    sign = np.where(rng.random(x[mv].shape) < 0.5, 1.0, -1.0)
+    x[mv] = x[mv] + sign * scale
+    prob.x = prob.box.wrap(x) if prob.box.periodic.any() else x
+    return prob
+
+
 @contextlib.contextmanager
 def perturbed(seed):
-    """Every problem built by ``meshless.problems.get`` inside is ulp-perturbed by ``seed``
-    (None: the exact start)."""
-    from meshless import problems, study
+    """Every problem built by ``meshless.problems.get`` inside is perturbed at round-off by
+    ``seed`` (:func:`perturb_roundoff`; None: the exact start)."""
+    from meshless import problems
     if seed is None:
         yield
         return
-    perturb = study.load_study("hydrostatic").perturb_ulp
+    perturb = perturb_roundoff
     orig = problems.get
 
     def get(*a, **kw):
@@ -171,7 +191,7 @@ for _s in ("disph", "spsph"):
 for _s in ("ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"):
     CASES[f"square-{_s}"] = ("slow", f"test_contact.py::test_square_readme_numbers[{_s}]", square_study, (_s,))
 CASES["square24-mfm-entropic"] = ("slow", "test_mfm.py::test_square_entropic_switch_below_ssph_n24",
-                                  square_mfm, ("mfm", 24), )
+                                  lambda: square_mfm("mfm", 24, entropic_below=0.5), ())
 CASES["square24-ssph"] = ("slow", "test_mfm.py::test_square_against_ssph[24]", square_mfm, ("ssph", 24))
 CASES["square24-mfm"] = ("slow", "test_mfm.py::test_square_against_ssph[24]", square_mfm, ("mfm", 24))
 CASES["noh2d-ssph"] = ("slow", "test_noh.py::test_noh_2d_cylindrical[ssph]", noh2d, ("ssph",))
