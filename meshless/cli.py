@@ -321,7 +321,10 @@ def _run_checked(args, run_cli, hydro_memory, memory):
         print(f"meshless run: error: {exc}", file=sys.stderr)
         return 2
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+        # every solver and run warning (RuntimeWarning family: ConvergenceWarning ...), not the
+        # interpreter's ResourceWarning / DeprecationWarning noise
+        warnings.simplefilter("always", RuntimeWarning)
+        warnings.simplefilter("always", UserWarning)
         try:
             rc = run_cli(args)
         finally:
