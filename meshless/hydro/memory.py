@@ -102,7 +102,7 @@ def check_run(problem, scheme, neighbours=None, skin=None, max_memory=None):
         x = np.asarray(problem.x)
         m = np.asarray(problem.m)
         count = int(m.size) if m.ndim == 1 and m.size else int(x.shape[0])
-        if x.ndim not in (1, 2) or count < 1:
+        if x.ndim not in (1, 2) or count < 1 or (x.ndim == 2 and x.shape[1] not in (1, 2, 3)):
             return None
     except Exception:           # noqa: BLE001 -- validate_problem reports it
         return None
