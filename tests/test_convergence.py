@@ -119,7 +119,8 @@ def test_ydisph_relaxation_warns_once_and_max_iter_checked():
     assert len(msgs) == 1 and "ydisph relaxation stopped at max_iter=1 with residual" in msgs[0]
     assert "step 0 (t=0)" in msgs[0]
     (summary,) = res.info["warnings"]
-    assert int(summary.split(" evaluation(s)")[0].rsplit("(", 1)[1]) == res.steps + 1
+    # one report per evaluation (Python step) or per call of the compiled loop that had one
+    assert 1 <= int(summary.split(" report(s)")[0].rsplit("(", 1)[1]) <= res.steps + 1
     for bad in (0, -1, 1.5):
         with pytest.raises(ValueError, match=r"ydisph max_iter=.* must be an integer >= 1"):
             hydro.run(problems.get("sod", n=60), scheme="ydisph", max_iter=bad, max_steps=1,
@@ -134,13 +135,18 @@ def test_ydisph_relaxation_warns_once_and_max_iter_checked():
 
 
 def test_ydisph_relaxation_that_does_not_contract_is_an_error():
+    """After 5 iterations (each contracts every mode by at least 1 - w alpha = 0.5 at the
+    defaults) a last change of Z still >= 1 is no convergence: an error; with fewer iterations,
+    or a smaller change, a warning (the first change from the DISPH start is 2.16 on Sod)."""
     from meshless.hydro.sph import schemes
-    with pytest.raises(ConvergenceError, match=r"does not contract: its last change of Z went "
-                                               r"from 0\.5 to 0\.6 at max_iter=3, step 7"):
-        schemes._relaxation_unconverged(_Sim(), 3, 0.6, 1e-10, prev=0.5)
-    sim = _Sim()        # contracting but not there yet: a warning
-    with pytest.warns(ConvergenceWarning, match="residual 0.4 > tol=1e-10 at step 7"):
-        schemes._relaxation_unconverged(sim, 3, 0.4, 1e-10, prev=0.5)
+    with pytest.raises(ConvergenceError, match=r"does not converge: after max_iter=5 iterations "
+                                               r"the last change of Z is 1.2 >= 1 at step 7"):
+        schemes._relaxation_unconverged(_Sim(), 5, 1.2, 1e-10)
+    sim = _Sim()
+    with pytest.warns(ConvergenceWarning, match="residual 2.16 > tol=1e-10 at step 7"):
+        schemes._relaxation_unconverged(sim, 4, 2.16, 1e-10)
+    with pytest.warns(ConvergenceWarning):
+        schemes._relaxation_unconverged(_Sim(), 50, 0.4, 1e-10)
 
 
 def test_galerkin_cg_warns_errors_and_checks_maxiter():
