@@ -7,7 +7,7 @@ from starts whose every moving coordinate is moved by one ulp of the box scale u
 prints / appends one JSON line per run::
 
     NUMBA_NUM_THREADS=1 python tests/roundoff_audit.py [--out audit.jsonl] [--seeds 0,1] [NAME ...]
-    python tests/roundoff_audit.py --summary audit.jsonl
+    python tests/roundoff_audit.py --summary audit.jsonl     # or --markdown: the docs' table
 
 ``--summary`` prints, per quantity, the exact start's value, the perturbed values and the largest
 relative move.  The verdicts are written down in docs/testing.md ("Round-off audit").  Not a
@@ -246,10 +246,31 @@ def summary(path):
             b = base["q"].get(k) if base else None
             fin = [v for v in vals if isinstance(v, (int, float))]
             move = (max(abs(v - b) for v in fin) / abs(b)) if (b and fin) else float("nan")
-            parts.append(f"{k}: base {b!r}, all {['%.5g' % v for v in fin]}, max move {move:.2%}")
+            parts.append(f"{k}: base {b!r}, all {['%.5g' % v for v in fin]}, max relative move {move:.2g}")
         extra = {r["seed"]: r["q"].get("status") or r["q"].get("error") for r in rs}
         print(f"{name} [{rs[0]['tier']}] {rs[0]['test']}\n    " + "\n    ".join(parts)
               + f"\n    status {extra}, cpu {[r['cpu_s'] for r in rs]}")
+
+
+def markdown(path):
+    """The audit as a Markdown table (docs/testing.md): one row per quantity."""
+    recs = [json.loads(ln) for ln in open(path) if ln.strip()]
+    by = {}
+    for r in recs:
+        by.setdefault(r["name"], []).append(r)
+    print("| test | tier | quantity | exact start | starts | max relative move | verdict |")
+    print("|---|---|---|---|---|---|---|")
+    for name, rs in by.items():
+        base = next((r for r in rs if r["seed"] is None), rs[0])
+        for k, b in base["q"].items():
+            if not isinstance(b, (int, float)) or isinstance(b, bool):
+                continue
+            vals = [r["q"].get(k) for r in rs if isinstance(r["q"].get(k), (int, float))]
+            move = max(abs(v - b) for v in vals) / abs(b) if b else float("nan")
+            verdict = ("bitwise" if move == 0 else "round-off only" if move < 1e-9 else
+                       "moved, within its band" if move < 0.02 else "MOVED: re-pin")
+            print(f"| `{rs[0]['test']}` ({name}) | {rs[0]['tier']} | {k} | {b:.6g} | "
+                  f"{len(vals)} | {move:.2g} | {verdict} |")
 
 
 def main():
@@ -258,9 +279,13 @@ def main():
     ap.add_argument("--seeds", default="none,0,1", help="ulp seeds; 'none' = the exact start")
     ap.add_argument("--out", default=None)
     ap.add_argument("--summary", default=None, metavar="JSONL")
+    ap.add_argument("--markdown", default=None, metavar="JSONL")
     a = ap.parse_args()
     if a.summary:
         summary(a.summary)
+        return
+    if a.markdown:
+        markdown(a.markdown)
         return
     seeds = [None if s == "none" else int(s) for s in a.seeds.split(",")]
     run(a.names or list(CASES), seeds, a.out)
