@@ -266,8 +266,9 @@ def markdown(path):
             if not isinstance(b, (int, float)) or isinstance(b, bool):
                 continue
             vals = [r["q"].get(k) for r in rs if isinstance(r["q"].get(k), (int, float))]
-            move = max(abs(v - b) for v in vals) / abs(b) if b else float("nan")
-            verdict = ("bitwise" if move == 0 else "round-off only" if move < 1e-9 else
+            diff = max(abs(v - b) for v in vals)
+            move = diff / abs(b) if b else diff          # absolute for a pinned zero
+            verdict = ("bitwise" if diff == 0 else "round-off only" if move < 1e-9 else
                        "moved, within its band" if move < 0.02 else "MOVED: re-pin")
             print(f"| `{rs[0]['test']}` ({name}) | {rs[0]['tier']} | {k} | {b:.6g} | "
                   f"{len(vals)} | {move:.2g} | {verdict} |")
