@@ -152,6 +152,8 @@ def run_free_surface(params):
     from meshless import problems
     prob = problems.get("free_surface", dim=2, n=params["n"], eos=params["eos"],
                         t_end=params["t_end"])
+    if params.get("ulp_seed") is not None:      # an ensemble over round-off (the surface overturns)
+        prob = perturb_ulp(prob, params["ulp_seed"])
     r, out = _series(prob, params, "surface",
                      ("mach_max", "mach_rms", "surface_displacement_dx", "surface_mean",
                       "l1_p_surface"))

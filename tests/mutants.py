@@ -243,7 +243,7 @@ MUTANTS = [
     Mutant("r17-hllc-pvrs-factor", "meshless/hydro/mfm/riemann.py",
            "pe = 0.5 * (pl + pr) - 0.125 * (ur - ul) * (rl + rr) * (cl + cr)",
            "pe = 0.5 * (pl + pr) - 0.25 * (ur - ul) * (rl + rr) * (cl + cr)",
-           ("tests/test_properties_17.py::test_hllc_star_and_wave_speeds_against_toro_equations",),
+           ("tests/test_properties_17.py::test_hllc_against_toro_equations_on_random_states",),
            "PVRS pressure estimate with 1/4 instead of 1/8 (Toro eq. 9.20)"),
     Mutant("r17-kh-mcnally-decay-length", "meshless/problems/kh.py",
            "e2 = np.exp(np.minimum(0.25 - y, 0.0) / L)",

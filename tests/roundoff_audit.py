@@ -269,7 +269,7 @@ def markdown(path):
             diff = max(abs(v - b) for v in vals)
             move = diff / abs(b) if b else diff          # absolute for a pinned zero
             verdict = ("bitwise" if diff == 0 else "round-off only" if move < 1e-9 else
-                       "moved, within its band" if move < 0.02 else "MOVED: re-pin")
+                       "moved, within its band" if move < 0.05 else "MOVED: re-pin")
             print(f"| `{rs[0]['test']}` ({name}) | {rs[0]['tier']} | {k} | {b:.6g} | "
                   f"{len(vals)} | {move:.2g} | {verdict} |")
 

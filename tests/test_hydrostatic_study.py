@@ -11,8 +11,9 @@
   order as ssph's, its amplitude seeded by round-off: the test builds an ensemble of ten
   ulp-perturbed starts and pins only what is robust in it);
 * the free surface (stiffened gas): ssph breaks down at the first steps (negative u in the top
-  row), disph's top row is displaced by ~2.7 spacings (it sinks: the surface rows overturn),
-  spsph holds it to 1e-3 spacing; mfm refuses the stiffened gas (slow);
+  row), disph's top row is displaced by ~2.7-3.2 spacings (it sinks: the surface rows
+  overturn; round-off-seeded, so an ensemble of six starts is pinned), spsph holds it to 1e-3
+  spacing; mfm refuses the stiffened gas (slow);
 * the study's quick mode end to end on a reduced case list.
 """
 import functools
@@ -39,9 +40,12 @@ def air(scheme, ratio=10.0, settings="flow", n=32, ulp_seed=None):
 
 
 @functools.lru_cache(maxsize=None)
-def surface(scheme, settings="flow", n=32):
-    return _study().run_case({"test": "free_surface", "scheme": scheme, "n": n,
-                              "eos": "stiffened", "t_end": 1.0, "settings": settings})
+def surface(scheme, settings="flow", n=32, ulp_seed=None):
+    params = {"test": "free_surface", "scheme": scheme, "n": n, "eos": "stiffened",
+              "t_end": 1.0, "settings": settings}
+    if ulp_seed is not None:
+        params["ulp_seed"] = ulp_seed
+    return _study().run_case(params)
 
 
 #: measured v_rms/c_s at t = 1, ratio 10, n = 32, flow settings (air_water.md); efg unsupported
@@ -130,16 +134,41 @@ def test_air_water_default_settings_upper_layer_unstable():
     assert 0.01 < med["ssph"] < 0.05, med
 
 
+#: the free surface's round-off ensemble: the exact start and five ulp-perturbed ones
+SURFACE_SEEDS = (None, 0, 1, 2, 3, 4)
+
+
 @pytest.mark.slow
 def test_free_surface():
-    s, d, p, m = (surface(x) for x in ("ssph", "disph", "spsph", "mfm"))
+    """The stiffened-gas free surface at t = 1.
+
+    DISPH's surface rows overturn (they sink by more than two spacings in the first tenth of
+    the run) and what they do afterwards is seeded by round-off: from starts moved by one ulp
+    (``perturb_ulp``) its displacement at t = 1 ranged 2.70-3.21 spacings, its mean -2.60 to
+    -2.84, max v/c 0.027-0.039 (tests/roundoff_audit.py; 2026-12-20), so the old pin of one
+    run (2.696 within 10 %) failed on two of five perturbed starts.  Pinned instead, on an
+    ensemble built here (``SURFACE_SEEDS``): in every start the surface sinks by more than two
+    spacings and moves at v/c > 1e-3, and the ensemble medians lie in a band (displacement
+    2.3-3.6, mean -3.2 to -2.2).  SPSPH holds the surface to 1e-3 spacing in every start (the
+    same to 1e-10: not round-off-seeded); ssph breaks down in its first steps; mfm refuses the
+    stiffened gas.
+    """
+    s, m = surface("ssph"), surface("mfm")
     assert s["status"] == "failed" and "internal energy" in s["error"] and s["t_fail"] < 0.01
-    assert d["status"] == "ok" and p["status"] == "ok"
-    assert d["surface_displacement_dx"][-1] == pytest.approx(2.696, rel=0.1)
-    assert d["surface_mean"][-1] / d["dx"] == pytest.approx(-2.578, rel=0.1)
-    assert p["surface_displacement_dx"][-1] < 1e-2
-    assert p["mach_max"][-1] < 1e-3 < d["mach_max"][-1]
     assert m["status"] == "unsupported" and "supports the ideal gas only" in m["error"]
+    ds = [surface("disph", ulp_seed=k) for k in SURFACE_SEEDS]
+    ps = [surface("spsph", ulp_seed=k) for k in SURFACE_SEEDS[:3]]
+    assert all(r["status"] == "ok" for r in ds + ps)
+    disp = [d["surface_displacement_dx"][-1] for d in ds]
+    mean = [d["surface_mean"][-1] / d["dx"] for d in ds]
+    print(f"free surface disph: displacement {np.round(disp, 3)}, mean {np.round(mean, 3)}")
+    for d, k in zip(ds, SURFACE_SEEDS):
+        assert d["surface_displacement_dx"][-1] > 2.0, k
+        assert d["surface_mean"][-1] / d["dx"] < -2.0, k
+        assert d["mach_max"][-1] > 1e-3, k
+    assert 2.3 < float(np.median(disp)) < 3.6 and -3.2 < float(np.median(mean)) < -2.2
+    for p in ps:
+        assert p["surface_displacement_dx"][-1] < 1e-2 and p["mach_max"][-1] < 1e-3
 
 
 def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):

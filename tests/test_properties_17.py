@@ -154,6 +154,19 @@ def test_hllc_star_and_wave_speeds_against_toro_equations(k):
     assert SL < s < SR
 
 
+def test_hllc_against_toro_equations_on_random_states():
+    """Toro's tests 1-4 have u_L = u_R or a clamped PVRS pressure, so the velocity term of eq.
+    9.20 and the shock factors are exercised here: random states, colliding and separating."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        L = (rng.uniform(0.1, 5), rng.uniform(-2, 2), rng.uniform(0.1, 5))
+        R = (rng.uniform(0.1, 5), rng.uniform(-2, 2), rng.uniform(0.1, 5))
+        p, s = mfm_riemann.star(L, R, G, solver="hllc")
+        ph, sh, *_ = _hllc_by_hand(L, R, G)
+        assert p == pytest.approx(ph, rel=1e-12, abs=1e-14), (L, R)
+        assert s == pytest.approx(sh, rel=1e-12, abs=1e-13), (L, R)
+
+
 @pytest.mark.parametrize("solver", ["hllc", "exact"])
 def test_star_of_a_contact_and_mirror_symmetry(solver):
     p, s = mfm_riemann.star((1.0, 0.3, 2.0), (4.0, 0.3, 2.0), G, solver=solver)
