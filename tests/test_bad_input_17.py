@@ -179,7 +179,7 @@ VALIDATE_BAD = {
     "eos a string": (dict(eos="tait"), r"eos='tait' is not an equation of state"),
     "eos without sound speed": (dict(eos=object()), r"is not an equation of state \(it has no "
                                                     r"gamma, pressure, sound_speed\)"),
-    "all fixed": (dict(fixed=np.ones(64, bool)), r"every one of the 64 particles is fixed"),
+    "all fixed": (dict(fixed=np.ones(64, bool)), r"every particle of the problem is fixed \(all 64\)"),
     "stiffened gas below its floor": (
         dict(eos=StiffenedGas(7.0, 100.0), rho=np.ones(64), u=np.full(64, 50.0)),
         r"particle 0 has sound speed 0.0 at rho=1.0, u=50.0 .* u must exceed p_inf / rho = 100"),

@@ -72,8 +72,13 @@ def test_pcg_maxiter_checked_and_unconverged_columns_counted():
 
 
 class _Sim:
+    """The part of the engine a convergence report uses (Simulation and Context offer it)."""
+
     def __init__(self):
         self.warnings, self.steps, self.t = [], 7, 0.25
+
+    def warn_convergence(self, key, template, value, where):
+        warn_convergence(self, key, template, value, where)
 
 
 def test_report_convergence_hard_threshold_is_an_error():

@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from meshless import kernels as _kernels
-from meshless.errors import Breakdown
+from meshless.errors import Breakdown, warn_convergence
 from meshless.hydro import external as _external
 from meshless.hydro import stages as _stages
 from meshless.hydro.scheme import Evaluation
@@ -133,9 +133,9 @@ def validate_problem(problem) -> dict:
         if fixed.shape != (n,):
             raise ValueError(f"problem {name!r}: fixed has shape {fixed.shape}, expected ({n},)")
         if fixed.all():
-            raise ValueError(f"problem {name!r}: every one of the {n} particles is fixed, so "
-                             "nothing can move and no time step exists; mark only the wall "
-                             "particles fixed (fixed=None for none)")
+            raise ValueError(f"problem {name!r}: every particle of the problem is fixed (all "
+                             f"{n}), so nothing can move and no time step exists; mark only the "
+                             "wall particles fixed (fixed=None for none)")
     rho = getattr(problem, "rho", None)
     if rho is not None:      # the nominal density of the first H guess (and efg's volumes)
         try:
@@ -244,6 +244,10 @@ class Context:
 
     def warn(self, msg, category=RuntimeWarning):
         self._sim.warn(msg, category)
+
+    def warn_convergence(self, key, template, value, where):
+        """One ConvergenceWarning per solve and run (:func:`meshless.errors.warn_convergence`)."""
+        self._sim.warn_convergence(key, template, value, where, stacklevel=5)
 
 
 #: default ceiling of the projected number of steps (t_end - t) / dt; see :meth:`Simulation.advance_to`
@@ -406,6 +410,11 @@ class Simulation:
     def grad_h(self, s):
         """g_i of the grad-h factor f_ij = 1 - (Zt_j/Z_j) g_i (docs/hydro.md)."""
         return grad_h(self.state.H, self.dim, s["dy"], s["yt"], s["dyt"])
+
+    def warn_convergence(self, key, template, value, where, stacklevel=4):
+        """One ConvergenceWarning per solve ``key`` and run, its line in ``self.warnings`` kept
+        up to date (:func:`meshless.errors.warn_convergence`)."""
+        warn_convergence(self, key, template, value, where, stacklevel=stacklevel)
 
     def warn(self, msg, category=RuntimeWarning):
         """Record ``msg`` in the run's warnings (``Result.info["warnings"]``) and warn."""

@@ -45,7 +45,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from meshless.errors import ConvergenceError, check_maxiter, warn_convergence
+from meshless.errors import ConvergenceError, check_maxiter
 
 __all__ = ["METHODS", "MassSolver", "ilu", "pcg", "check_maxiter", "report_convergence",
            "HARD_RESIDUAL"]
@@ -85,7 +85,8 @@ def report_convergence(sim, stats, method, tol, maxiter, hard=HARD_RESIDUAL):
     :class:`~meshless.errors.ConvergenceWarning` naming the solve, the residual, the step and
     the fix, once per solve and run (the run's ``info["warnings"]`` keeps one line per solve,
     updated with the count of steps and the worst residual:
-    :func:`meshless.errors.warn_convergence`).
+    :func:`meshless.errors.warn_convergence` through ``sim.warn_convergence``, which the
+    engine's Simulation and the scheme's Context both offer).
     """
     bad = stats.get("unconverged")
     if not bad:
@@ -103,7 +104,7 @@ def report_convergence(sim, stats, method, tol, maxiter, hard=HARD_RESIDUAL):
                f"tol={tol:g} at {{first}} ({{count}} evaluation(s) so far, worst residual "
                "{worst:.3g}); the forces and rates are inexact: raise maxiter (default 2000) "
                "or use mass='lu'")
-        warn_convergence(sim, key, msg, float(res), where, stacklevel=4)
+        sim.warn_convergence(key, msg, float(res), where)
 
 
 #: ILU(Phi) settings of the cg-ilu preconditioner (docs/methods/efg-hydro.md: drop 1e-4 / fill 4

@@ -25,8 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshless.errors import (Breakdown, ConvergenceError, ConvergenceWarning, check_maxiter,
-                             warn_convergence)
+from meshless.errors import Breakdown, ConvergenceError, ConvergenceWarning, check_maxiter
 from meshless.hydro.scheme import Evaluation, Scheme, register
 from meshless.hydro.sph import flavour
 from meshless.hydro.sph.flavour import Z_GIVEN, Z_HOOK, Z_PSEUDO, Z_RELAX, Z_VOLUME
@@ -234,11 +233,11 @@ def _relaxation_unconverged(sim, kmax, res, tol):
                                f"{RELAXATION_HARD:g} at {where}; use relax < 1 "
                                "(under-relaxation) or a larger alpha",
                                t=sim.t, quantity="residual", value=float(res))
-    warn_convergence(sim, "ydisph relaxation",
-                     f"ydisph relaxation stopped at max_iter={kmax} with residual {{res:.3g}} > "
-                     f"tol={tol:g} at {{first}} ({{count}} report(s) so far, worst residual "
-                     "{worst:.3g}); raise max_iter or use relax < 1", float(res), where,
-                     stacklevel=5)
+    sim.warn_convergence("ydisph relaxation",
+                         f"ydisph relaxation stopped at max_iter={kmax} with residual "
+                         f"{{res:.3g}} > tol={tol:g} at {{first}} ({{count}} report(s) so far, "
+                         "worst residual {worst:.3g}); raise max_iter or use relax < 1",
+                         float(res), where)
 
 
 @register
