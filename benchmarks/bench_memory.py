@@ -3,8 +3,8 @@
 Each case runs in its own process (a fresh interpreter: imports, numba's compiled code and the
 run), a few steps, and reports the peak resident set size (``ru_maxrss``); beside it the
 estimate ``hydro.memory.estimate`` makes before anything is allocated, and their ratio.  The
-estimate is meant to be an upper bound within a factor of about two for runs large enough for
-memory to matter (above ~100 MiB of particle data): ratios estimate / measured are printed.
+estimate is meant to be an upper bound, within 25 % on these runs (docs/reliability.md, "Memory
+is estimated before allocating"): the ratios estimate / measured are printed.
 
     python benchmarks/bench_memory.py [--quick]
 """

@@ -7,7 +7,7 @@
   estimate and the fix, before allocating (the issue's ``sod --n 1000000000``, ``kh --n
   100000``, ``noh --dim 3 --n 2000``: each refused in well under a second);
 * a MemoryError anywhere in the CLI is one line and exit status 2;
-* the estimate is an upper bound of the measured peak within a factor 1.6
+* (not here: a measurement) the estimate is an upper bound of the measured peak RSS within 25 %
   (``benchmarks/bench_memory.py``; the measured table is in docs/reliability.md).
 """
 import time
