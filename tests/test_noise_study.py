@@ -44,6 +44,9 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
                "spsph": (0.166, 0.1106, 0.09012, 0.889),
                "mfm": (0.1835, 0.07857, 0.05274, 1.818),
                "efg": (0.2476, 0.2405, 0.1995, 0.296)}
+# Round-off audit (issue 17, docs/testing.md): every entry above moves by < 1e-10 over
+# round-off-perturbed starts except efg at 24^2, which jumped to 0.2485 (+3.4 %, order 0.290) in
+# one of six starts: a discrete event inside the 10 % band (the order's band is 0.1)
 #: mean |E0| of the Gresho particles (r < 0.4) at t = 1, n = 32
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
                "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01451, "efg": 0.2708}
