@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshless.errors import Breakdown, ConvergenceWarning
+from meshless.errors import Breakdown, ConvergenceError, ConvergenceWarning, check_maxiter
 from meshless.hydro.scheme import Evaluation, Scheme, register
 from meshless.hydro.sph import flavour
 from meshless.hydro.sph.flavour import Z_GIVEN, Z_HOOK, Z_PSEUDO, Z_RELAX, Z_VOLUME
@@ -217,6 +217,33 @@ class DISPH(ZYScheme):
         return np.array([sim.gamma - 1.0])
 
 
+#: ydisph's relaxation contracts every mode by at least 1 - w alpha per iteration (module
+#: docstring of YDISPH: 0.5 at the defaults), so after RELAXATION_HARD_ITER iterations a last
+#: change of Z still >= RELAXATION_HARD (100 %) means it does not converge: p is wrong
+RELAXATION_HARD, RELAXATION_HARD_ITER = 1.0, 5
+
+
+def _relaxation_unconverged(sim, kmax, res, tol):
+    """ydisph's relaxation ended at max_iter above tol: a ConvergenceWarning naming the residual
+    and the step, once per run (:func:`meshless.errors.warn_convergence`); a ConvergenceError
+    when after at least :data:`RELAXATION_HARD_ITER` iterations the last change of Z is still
+    :data:`RELAXATION_HARD` or more (it does not contract).  The size of the change alone is
+    no threshold below that: from the DISPH start of step 0 the first change is O(1) (2.16 on
+    Sod) and the iteration still converges."""
+    where = f"step {sim.steps} (t={sim.t:.6g})"
+    if kmax >= RELAXATION_HARD_ITER and not res < RELAXATION_HARD:
+        raise ConvergenceError(f"ydisph relaxation does not converge: after max_iter={kmax} "
+                               f"iterations the last change of Z is {res:.3g} >= "
+                               f"{RELAXATION_HARD:g} at {where}; use relax < 1 "
+                               "(under-relaxation) or a larger alpha",
+                               t=sim.t, quantity="residual", value=float(res))
+    sim.warn_convergence("ydisph relaxation",
+                         f"ydisph relaxation stopped at max_iter={kmax} with residual "
+                         f"{{res:.3g}} > tol={tol:g} at {{first}} ({{count}} report(s) so far, "
+                         "worst residual {worst:.3g}); raise max_iter or use relax < 1",
+                         float(res), where)
+
+
 @register
 class YDISPH(ZYScheme):
     """y = p^alpha, Z = y V with y_i = sum_j Z_j W_ij solved by under-relaxation (talk eqs. 6-8).
@@ -254,11 +281,9 @@ class YDISPH(ZYScheme):
         w = float(self.params["relax"])
         if not 0.0 < w <= 1.0:
             raise ValueError(f"ydisph relax={w!r} must be in (0, 1]")
-        k = self.params["max_iter"]
-        if isinstance(k, bool) or int(k) != k or k < 1:
-            raise ValueError(f"ydisph max_iter={k!r} must be an integer >= 1")
-        if not float(self.params["tol"]) > 0:
-            raise ValueError(f"ydisph tol={self.params['tol']!r} must be > 0")
+        check_maxiter(self.params["max_iter"], "ydisph max_iter")
+        if not 0.0 < float(self.params["tol"]) < 1.0:
+            raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-10")
         if "ydisph_ratio" not in sim.state.extra:
             sim.state.extra["ydisph_ratio"] = np.ones(sim.state.n)
         else:
@@ -277,10 +302,13 @@ class YDISPH(ZYScheme):
         return {"iterations": int(stats[0]), "residual": float(stats[1])}
 
     def convergence_message(self, stats, sim):
+        """The relaxation stopped at max_iter above tol (``stats[3]``): one
+        :class:`~meshless.errors.ConvergenceWarning` per run naming the residual and the step,
+        its line in ``info["warnings"]`` kept up to date (:func:`_relaxation_unconverged`);
+        returns None, so the engine adds no per-step copy."""
         if stats[3] > 0:
-            return (f"ydisph relaxation stopped at max_iter={int(self.params['max_iter'])} with "
-                    f"residual {stats[1]:.3g} > tol={float(self.params['tol']):g} (step "
-                    f"{sim.steps}, t={sim.t:.6g}): raise max_iter or relax")
+            _relaxation_unconverged(sim, int(self.params["max_iter"]), float(stats[1]),
+                                    float(self.params["tol"]))
         return None
 
 
