@@ -256,19 +256,40 @@ def _study_status(args):
 
 
 def _cmd_report(args):
+    import warnings
+
     from meshless import report
-    try:
-        md, html = report.write_report(args.out, directory=args.studies_dir)
-    except (ValueError, OSError) as exc:
-        print(f"meshless report: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"report: {md} and {html}")
-    if args.readme:
+    seen = []
+
+    def show(caught):
+        for w in caught:
+            msg = str(w.message)
+            if issubclass(w.category, report.ReportWarning) and msg not in seen:
+                seen.append(msg)
+                print(f"meshless report: warning: {msg}", file=sys.stderr)
+            elif not issubclass(w.category, report.ReportWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", report.ReportWarning)
         try:
-            path = report.update_readme(args.readme, args.out, directory=args.studies_dir)
+            md, html = report.write_report(args.out, directory=args.studies_dir)
         except (ValueError, OSError) as exc:
+            show(caught)
             print(f"meshless report: error: {exc}", file=sys.stderr)
             return 2
+    show(caught)
+    print(f"report: {md} and {html}")
+    if args.readme:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", report.ReportWarning)
+            try:
+                path = report.update_readme(args.readme, args.out, directory=args.studies_dir)
+            except (ValueError, OSError) as exc:
+                show(caught)
+                print(f"meshless report: error: {exc}", file=sys.stderr)
+                return 2
+        show(caught)
         print(f"README results block rewritten: {path}")
     return 0
 

@@ -1,32 +1,50 @@
-"""The results report: every study's tables and figures in one Markdown file and one HTML page.
+"""The results report: every study's section in one Markdown file and one HTML page.
 
 ``meshless report`` (:func:`write_report`) reads the results folder (``./results``) that
 ``meshless study`` writes and produces
 
 * ``report.md``: the headline table, a list of every study (run or missing), then one section
-  per study with its tables (the ``*.md`` files it wrote) and links to its figures;
+  per study that has been run;
 * ``report.html``: the same in one self-contained page (figures embedded as base64 PNG, a small
   stylesheet, no external resource).
 
-The headline table has a row per method (the schemes of ``meshless.hydro.SCHEMES``) and a column
-per question of the talk (:data:`QUESTIONS`). Its cells come from the ``headline.json`` that a
-study's ``report`` writes (the "Study headline contract", docs/usage.md): ``{question: {"label",
-"table", "better", "values": {method: float | null}}}``. Each number links to the study table that
-produced it (``NAME/TABLE.md`` in Markdown, the table's section in the HTML); a question whose
-study has not been run, and a method without a value, show ``missing`` (never a blank). The best
-value of each column (by the question's ``better``: lower, higher or closer to 1) is bold.
+**The report only gathers.** Each study writes its own section, next to its tables (the study
+protocol, :mod:`meshless.study`): the optional hook ``report_section(out) -> str`` of a study
+module returns the Markdown of its section from its result folder ``out`` (default
+:func:`meshless.study.report_section`: every table, then every figure), and its optional
+``README_SECTIONS`` lists the sections it contributes to the README's results block. This
+module iterates over the studies and gathers what they return; it knows no study's tables.
+
+The headline table has a row per method (the schemes of ``meshless.hydro.SCHEMES``, in their
+one order) and a column per question of the talk (:data:`QUESTIONS`). Its cells come from the
+``headline.json`` that a study's ``report`` writes (the "Study headline contract",
+docs/usage.md): ``{question: {"label", "table", "better", "values": {method: float | null}}}``.
+Each number links to the study table that produced it (``NAME/TABLE.md`` in Markdown, the
+table's section in the HTML); a question whose study has not been run, and a method without a
+value, show ``missing`` (never a blank). The best value of each column (by the question's
+``better``: lower, higher or closer to 1) is bold.
+
+**What it reads is validated**, and a malformed input never stops the report: every field of
+a ``headline.json`` (an entry that is not an object, a ``label`` that is not a string, a
+``better`` that is not one of the three directions, a ``table`` that is not a file name,
+``values`` that is not an object or a value that is not a number), the fields of
+``study_all.json`` and, through :func:`meshless.study.read_table`, each CSV a README section
+reads (its columns, numeric cells, text encoding). Each problem is one :class:`ReportWarning`
+naming the file and the field; the field (or entry, or section) is left out, and a README
+section whose inputs are malformed keeps its current text. A study hook that raises is a
+warning too (its section falls back to the default).
 
 ``meshless study all`` ends by writing the report; the wall time of that run
 (``study_all.json``, :func:`record_study_all`) closes it. ``meshless report --readme`` rewrites
 the README's results block (between ``<!-- results:begin -->`` and ``<!-- results:end -->``,
-:func:`update_readme`) from the same results: the headline table and the README's tables, each
-rebuilt from its study's CSV files; a table whose inputs are not in the results folder keeps its
-current text, so a partial run never blanks the README.
+:func:`update_readme`) from the same results: the headline table and the studies' README
+sections, in the order they have in the current block (new ones after them, in study order);
+a section whose inputs are not in the results folder keeps its current text, so a partial run
+never blanks the README.
 """
 from __future__ import annotations
 
 import base64
-import csv
 import datetime as _dt
 import html as _html
 import json
@@ -34,14 +52,16 @@ import math
 import os
 import pathlib
 import re
+import warnings
 
 from meshless.io import atomic_write_text
 
-__all__ = ["QUESTIONS", "METHODS", "gather", "headline_rows", "write_report", "render_markdown",
-           "render_html", "record_study_all", "update_readme", "readme_block", "BEGIN", "END"]
+__all__ = ["QUESTIONS", "methods", "gather", "headline_rows", "write_report", "render_markdown",
+           "render_html", "record_study_all", "update_readme", "readme_block",
+           "readme_sections", "ReportWarning", "BEGIN", "END"]
 
 #: (question key, column label, study expected to answer it) in the column order of the
-#: headline table; a study's headline.json may give its own label
+#: headline table (the talk's questions); a study's headline.json may give its own label
 QUESTIONS = (
     ("consistency_order", "gradient consistency order", "consistency"),
     ("e0_noise", "E0 noise", "noise"),
@@ -53,22 +73,36 @@ QUESTIONS = (
     ("air_water_vrms", "air-on-water v_rms", "hydrostatic"),
     ("cost_per_particle_step", "cost per particle-step", "cost"),
 )
-#: methods in row order (registered schemes not listed here follow, sorted)
-METHODS = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
+#: the directions of a headline column's ``better``
+BETTER = ("lower", "higher", "closer to 1")
 MISSING = "missing"
 BEGIN = "<!-- results:begin -->"
 END = "<!-- results:end -->"
 _STUDY_ALL = "study_all.json"
 
 
+class ReportWarning(UserWarning):
+    """A malformed input of the report (the message names the file and the field); the report
+    goes on without it."""
+
+
 def methods():
-    """Row order of the headline table: :data:`METHODS`, then any other registered scheme."""
-    try:
-        from meshless.hydro import SCHEMES
-        extra = sorted(set(SCHEMES) - set(METHODS))
-    except ImportError:
-        extra = []
-    return tuple(METHODS) + tuple(extra)
+    """Row order of the headline table: the one scheme order, ``meshless.hydro.SCHEMES``
+    (registration order; a scheme a user registers gets a row)."""
+    from meshless.hydro import SCHEMES
+    return tuple(SCHEMES)
+
+
+class _Warnings:
+    """Collects the report's warnings (each also issued as a :class:`ReportWarning`)."""
+
+    def __init__(self):
+        self.lines = []
+
+    def __call__(self, msg):
+        if msg not in self.lines:
+            self.lines.append(msg)
+            warnings.warn(msg, ReportWarning, stacklevel=3)
 
 
 # ------------------------------------------------------------------ gathering
@@ -86,64 +120,177 @@ def _study_list(out, directory):
     return names, desc
 
 
-def _read_headline(path):
-    """``(dict, None)`` or ``({}, reason)`` for a missing or malformed headline.json."""
+def _finite(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _read_json(path, warn):
+    """The JSON document of ``path``, None when absent or unreadable (with a warning)."""
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        raw = path.read_bytes()
     except FileNotFoundError:
-        return {}, None
-    except (OSError, ValueError) as exc:
-        return {}, f"{path.name} unreadable ({type(exc).__name__}: {str(exc)[:80]})"
+        return None
+    except OSError as exc:
+        warn(f"{path}: unreadable ({exc.strerror or type(exc).__name__}); ignored")
+        return None
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        warn(f"{path}: not JSON ({type(exc).__name__}: {str(exc)[:80]}); ignored")
+        return None
+
+
+def _valid_table_name(t):
+    return (isinstance(t, str) and t.endswith(".md") and "/" not in t and "\\" not in t
+            and t not in (".md", "..md") and not t.startswith("."))
+
+
+def _read_headline(path, warn):
+    """The valid entries of a study's headline.json, field by field (each bad field warned
+    about, naming the file and the field, and left out)."""
+    doc = _read_json(path, warn)
+    if doc is None:
+        return {}
     if not isinstance(doc, dict):
-        return {}, f"{path.name} holds a JSON {type(doc).__name__}, not an object"
-    good, bad = {}, []
+        warn(f"{path}: holds a JSON {type(doc).__name__}, not an object of questions; ignored")
+        return {}
+    good = {}
     for q, entry in doc.items():
-        if isinstance(entry, dict) and isinstance(entry.get("values", {}), dict):
-            good[q] = entry
+        if not isinstance(entry, dict):
+            warn(f"{path}: entry {q!r} is a JSON {type(entry).__name__}, not an object; skipped")
+            continue
+        e = {}
+        values = entry.get("values", {})
+        if not isinstance(values, dict):
+            warn(f"{path}: {q}.values is a JSON {type(values).__name__}, not an object "
+                 "{method: number}; the entry is skipped")
+            continue
+        e["values"] = {}
+        for m, v in values.items():
+            if v is None or _finite(v):
+                e["values"][m] = v
+            else:
+                warn(f"{path}: {q}.values[{m!r}] is {json.dumps(v)[:40]}, not a finite number "
+                     "or null; shown as missing")
+                e["values"][m] = None
+        label = entry.get("label")
+        if label is not None and not isinstance(label, str):
+            warn(f"{path}: {q}.label is {json.dumps(label)[:40]}, not a string; the default "
+                 "label is shown")
+        elif label:
+            e["label"] = label
+        better = entry.get("better")
+        if better is not None and better not in BETTER:
+            warn(f"{path}: {q}.better is {json.dumps(better)[:40]}, not one of "
+                 f"{', '.join(map(repr, BETTER))}; no best value is marked")
+        elif better is not None:
+            e["better"] = better
+        table = entry.get("table")
+        if table is not None and not _valid_table_name(table):
+            warn(f"{path}: {q}.table is {json.dumps(table)[:60]}, not the file name of a .md "
+                 "table of the study's folder; the values are not linked")
+        elif table is not None:
+            e["table"] = table
+        good[q] = e
+    return good
+
+
+def _read_study_all(path, warn):
+    """The record of the last ``meshless study all``, each field validated (bad ones left
+    out with a warning), or None."""
+    doc = _read_json(path, warn)
+    if doc is None:
+        return None
+    if not isinstance(doc, dict):
+        warn(f"{path}: holds a JSON {type(doc).__name__}, not an object; ignored")
+        return None
+    checks = {"seconds": (lambda v: _finite(v) and v >= 0, "a number of seconds >= 0"),
+              "studies": (lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v),
+                          "a list of study names"),
+              "quick": (lambda v: isinstance(v, bool), "true or false"),
+              "cpus": (lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
+                       "a positive integer"),
+              "finished": (lambda v: isinstance(v, str), "a date string")}
+    rec = {}
+    for key, (ok, what) in checks.items():
+        if key not in doc:
+            continue
+        if ok(doc[key]):
+            rec[key] = doc[key]
         else:
-            bad.append(q)
-    return good, (f"{path.name}: entries {bad} are not objects with a 'values' dict" if bad else None)
+            warn(f"{path}: field {key!r} is {json.dumps(doc[key])[:40]}, not {what}; left out")
+    return rec
 
 
-def gather(out="results", directory=None):
+def _load_studies(names, directory, warn):
+    """{name: module} of the studies that import (one warning for each that does not)."""
+    from meshless.study import load_study, studies_dir
+    mods = {}
+    folder = studies_dir(directory)
+    for name in names:
+        if not (folder / f"{name}.py").is_file():
+            continue
+        try:
+            mods[name] = load_study(name, directory)
+        except Exception as exc:   # noqa: BLE001 - a broken study file must not stop the report
+            warn(f"study {name} ({folder / (name + '.py')}) does not import "
+                 f"({type(exc).__name__}: {str(exc)[:100]}); its section is the default one")
+    return mods
+
+
+def _section(mod, name, d, warn):
+    """The Markdown of study ``name``'s section from its folder ``d``: its ``report_section``
+    hook, else (or when the hook fails) :func:`meshless.study.report_section`."""
+    from meshless.study import report_section
+    hook = getattr(mod, "report_section", None) if mod is not None else None
+    if callable(hook):
+        try:
+            text = hook(d)
+            if isinstance(text, str):
+                return text
+            warn(f"study {name}: report_section returned a {type(text).__name__}, not a "
+                 "string of Markdown; the default section is shown")
+        except Exception as exc:   # noqa: BLE001 - a study's hook must not stop the report
+            warn(f"study {name}: report_section raised {type(exc).__name__}: "
+                 f"{str(exc)[:120]}; the default section is shown")
+    return report_section(d, warn=warn)
+
+
+def gather(out="results", directory=None, sections=True):
     """What the report shows, as a dict.
 
     Returns
     -------
     dict with
         ``studies``: list of ``{"name", "description", "run" (bool), "tables": [Path],
-        "figures": [Path], "headline": dict, "problem": str | None}`` for every study of the
-        studies folder (and every result folder without a study file);
+        "figures": [Path], "headline": dict, "section": str (Markdown; "" when not run or
+        ``sections`` is False)}`` for every study of the studies folder (and every result
+        folder without a study file);
         ``answers``: ``{question: (study name, headline entry)}``, the first study (in list
         order) that answers each question;
-        ``study_all``: the record of the last ``meshless study all`` (or None).
+        ``study_all``: the validated record of the last ``meshless study all`` (or None);
+        ``warnings``: every problem met, one line each (also issued as ReportWarning).
     """
     out = pathlib.Path(out)
+    warn = _Warnings()
     names, desc = _study_list(out, directory)
+    mods = _load_studies(names, directory, warn) if sections else {}
     studies, answers = [], {}
     for name in names:
         d = out / name
-        tables = sorted(p for p in d.glob("*.md")) if d.is_dir() else []
+        tables = sorted(d.glob("*.md")) if d.is_dir() else []
         figures = sorted(d.glob("*.png")) if d.is_dir() else []
-        headline, problem = _read_headline(d / "headline.json")
+        headline = _read_headline(d / "headline.json", warn)
         run = bool(tables or figures or headline)
+        section = _section(mods.get(name), name, d, warn) if (run and sections) else ""
         studies.append({"name": name, "description": desc.get(name, ""), "run": run,
                         "tables": tables, "figures": figures, "headline": headline,
-                        "problem": problem})
+                        "section": section})
         for q, entry in headline.items():
             answers.setdefault(q, (name, entry))
-    rec = None
-    try:
-        rec = json.loads((out / _STUDY_ALL).read_text(encoding="utf-8"))
-        if not isinstance(rec, dict):
-            rec = None
-    except (OSError, ValueError):
-        rec = None
-    return {"out": out, "studies": studies, "answers": answers, "study_all": rec}
-
-
-def _finite(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    rec = _read_study_all(out / _STUDY_ALL, warn)
+    return {"out": out, "studies": studies, "answers": answers, "study_all": rec,
+            "warnings": warn.lines, "modules": mods, "warn": warn}
 
 
 def _fmt(v):
@@ -220,7 +367,7 @@ def _headline_md(data, prefix="", exclude=()):
             if c["table"]:
                 t = f"[{t}]({prefix}{c['study']}/{c['table']})"
             out.append(f"**{t}**" if c["best"] else t)
-        lines.append(f"| {m} | " + " | ".join(out) + " |")
+        lines.append(f"| {_md_escape(m)} | " + " | ".join(out) + " |")
     return "\n".join(lines)
 
 
@@ -245,9 +392,13 @@ def _timing_line(data):
         return None
     when = rec.get("finished", "")
     size = "quick" if rec.get("quick", True) else "full"
-    return (f"study all took {rec['seconds'] / 60:.1f} min ({size} sizes, "
-            f"{len(rec.get('studies', []))} studies, {rec.get('cpus', '?')} cores"
-            + (f", finished {when}" if when else "") + ")")
+    parts = [f"{size} sizes"]
+    if "studies" in rec:
+        parts.append(f"{len(rec['studies'])} studies")
+    parts.append(f"{rec.get('cpus', '?')} cores")
+    if when:
+        parts.append(f"finished {when}")
+    return f"study all took {rec['seconds'] / 60:.1f} min ({', '.join(parts)})"
 
 
 def render_markdown(data):
@@ -274,12 +425,11 @@ def render_markdown(data):
         lines += [f"## {s['name']}", ""]
         if s["description"]:
             lines += [s["description"], ""]
-        if s["problem"]:
-            lines += [f"(warning: {s['problem']})", ""]
-        for t in s["tables"]:
-            lines += [f"### {s['name']}/{t.stem}", "", t.read_text(encoding="utf-8").rstrip(), ""]
-        for f in s["figures"]:
-            lines += [f"![{s['name']}/{f.name}]({s['name']}/{f.name})", ""]
+        if s["section"]:
+            lines += [s["section"].rstrip(), ""]
+    if data.get("warnings"):
+        lines += ["## Warnings", "", "Inputs the report could not use (left out):", ""]
+        lines += [f"- {_md_escape(w)}" for w in data["warnings"]] + [""]
     timing = _timing_line(data)
     lines += ["---", "", timing or "study all: no record (run `meshless study all` to time it)", ""]
     return "\n".join(lines)
@@ -337,9 +487,113 @@ def _html_table(rows, cls=""):
     return "\n".join(out)
 
 
+_INLINE = re.compile(r"`([^`]+)`|\*\*([^*]+)\*\*|\[([^\]]+)\]\(([^)\s]+)\)|\*([^*]+)\*")
+
+
+def _inline_html(text):
+    """Markdown inline code, bold, links and emphasis as HTML (everything else escaped); a
+    link to a table of the report (``NAME/STEM.md``) points at its section of the page."""
+    e = _html.escape
+    out, k = [], 0
+    for m in _INLINE.finditer(text):
+        out.append(e(text[k:m.start()]))
+        code, bold, label, href, em = m.groups()
+        if code is not None:
+            out.append(f"<code>{e(code)}</code>")
+        elif bold is not None:
+            out.append(f"<b>{e(bold)}</b>")
+        elif label is not None:
+            local = re.fullmatch(r"([\w.-]+)/([\w.-]+)\.md", href)
+            target = f"#{_anchor(local.group(1) + '-' + local.group(2))}" if local else href
+            if target.startswith(("#", "http://", "https://")) or local:
+                out.append(f"<a href='{e(target)}'>{e(label)}</a>")
+            else:
+                out.append(e(label))
+        else:
+            out.append(f"<i>{e(em)}</i>")
+        k = m.end()
+    out.append(e(text[k:]))
+    return "".join(out)
+
+
+def _figure_html(root, src, alt, warn):
+    e = _html.escape
+    path = (root / src).resolve()
+    try:
+        inside = path.is_relative_to(root.resolve())
+    except (OSError, ValueError):
+        inside = False
+    if not inside or path.suffix.lower() != ".png":
+        return f"<p class='note'>{e(alt)}: not a PNG of the results folder ({e(src)})</p>"
+    try:
+        b64 = base64.b64encode(path.read_bytes()).decode("ascii")
+    except OSError as exc:
+        warn(f"{path}: unreadable ({exc.strerror or type(exc).__name__}); not embedded")
+        return f"<p class='note'>{e(src)}: unreadable ({e(str(exc))})</p>"
+    return (f"<figure><img alt='{e(alt)}' src='data:image/png;base64,{b64}'>"
+            f"<figcaption class='note'>{e(alt)}</figcaption></figure>")
+
+
+def _md_to_html(md, root, warn):
+    """The HTML of a study section's Markdown: ``#``-headings, pipe tables, image lines
+    (embedded from ``root``, the results folder), ``*...*`` caption lines, list items and
+    paragraphs with inline code, bold and links."""
+    lines = md.splitlines()
+    body, para, k = [], [], 0
+
+    def flush():
+        if para:
+            body.append(f"<p>{_inline_html(' '.join(para))}</p>")
+            para.clear()
+
+    while k < len(lines):
+        s = lines[k].strip()
+        if not s:
+            flush()
+            k += 1
+            continue
+        h = re.fullmatch(r"(#{1,6})\s+(.*)", s)
+        img = re.fullmatch(r"!\[([^\]]*)\]\(([^)\s]+)\)", s)
+        if h:
+            flush()
+            level = min(max(len(h.group(1)), 3), 6)
+            body.append(f"<h{level} id='{_anchor(h.group(2))}'>{_html.escape(h.group(2))}"
+                        f"</h{level}>")
+        elif img:
+            flush()
+            body.append(_figure_html(root, img.group(2), img.group(1), warn))
+        elif s.startswith("|"):
+            flush()
+            block = []
+            while k < len(lines) and lines[k].strip().startswith("|"):
+                block.append(lines[k])
+                k += 1
+            rows = _parse_md_table("\n".join(block))
+            tab = _html_table(rows)
+            body.append(f"<div class='scroll'>{tab}</div>" if len(rows) > 40 else tab)
+            continue
+        elif s.startswith(("- ", "* ")) and not (s.startswith("*") and s.endswith("*")
+                                                 and not s.startswith("* ")):
+            flush()
+            items = []
+            while k < len(lines) and lines[k].strip().startswith(("- ", "* ")):
+                items.append(f"<li>{_inline_html(lines[k].strip()[2:])}</li>")
+                k += 1
+            body.append("<ul>" + "".join(items) + "</ul>")
+            continue
+        elif re.fullmatch(r"\*[^*].*\*", s) and not para:
+            body.append(f"<p class='note'>{_inline_html(s[1:-1])}</p>")
+        else:
+            para.append(s)
+        k += 1
+    flush()
+    return "\n".join(body)
+
+
 def render_html(data):
     """The text of ``report.html`` (self-contained)."""
     e = _html.escape
+    warn = data.get("warn") or (lambda msg: None)
     cols, rows = headline_rows(data)
     body = ["<h1>meshless results</h1>",
             f"<p class='note'>Gathered by <code>meshless report</code> from "
@@ -364,7 +618,7 @@ def render_html(data):
         body.append(f"<tr><td>{e(m)}</td>" + "".join(tds) + "</tr>")
     body.append("</table>")
     body.append("<ul class='note'>" + "".join(
-        f"<li>{e(line[2:])}</li>" for line in _sources_md(data).splitlines()) + "</ul>")
+        f"<li>{_inline_html(line[2:])}</li>" for line in _sources_md(data).splitlines()) + "</ul>")
     body += ["<h2 id='studies'>Studies</h2>",
              "<table><tr><th>study</th><th>status</th><th>what it measures</th></tr>"]
     for s in data["studies"]:
@@ -381,22 +635,12 @@ def render_html(data):
         body.append(f"<h2 id='{_anchor(s['name'])}'>{e(s['name'])}</h2>")
         if s["description"]:
             body.append(f"<p>{e(s['description'])}</p>")
-        if s["problem"]:
-            body.append(f"<p class='note'>warning: {e(s['problem'])}</p>")
-        for t in s["tables"]:
-            rows_t = _parse_md_table(t.read_text(encoding="utf-8"))
-            body.append(f"<h3 id='{_anchor(s['name'] + '-' + t.stem)}'>{e(s['name'])}/"
-                        f"{e(t.stem)}</h3>")
-            body.append("<div class='scroll'>" + _html_table(rows_t) + "</div>"
-                        if len(rows_t) > 40 else _html_table(rows_t))
-        for f in s["figures"]:
-            try:
-                b64 = base64.b64encode(f.read_bytes()).decode("ascii")
-            except OSError as exc:
-                body.append(f"<p class='note'>{e(f.name)}: unreadable ({e(str(exc))})</p>")
-                continue
-            body.append(f"<figure><img alt='{e(f.name)}' src='data:image/png;base64,{b64}'>"
-                        f"<figcaption class='note'>{e(s['name'])}/{e(f.name)}</figcaption></figure>")
+        if s["section"]:
+            body.append(_md_to_html(s["section"], pathlib.Path(data["out"]), warn))
+    if data.get("warnings"):
+        body.append("<h2 id='warnings'>Warnings</h2><p>Inputs the report could not use (left "
+                    "out):</p><ul class='note'>"
+                    + "".join(f"<li>{e(w)}</li>" for w in data["warnings"]) + "</ul>")
     timing = _timing_line(data)
     body.append(f"<hr><p>{e(timing or 'study all: no record (run meshless study all to time it)')}</p>")
     return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
@@ -418,176 +662,24 @@ def record_study_all(out, seconds, studies, quick=True):
 
 
 def write_report(out="results", directory=None):
-    """Write ``out/report.md`` and ``out/report.html``; returns both paths."""
+    """Write ``out/report.md`` and ``out/report.html``; returns both paths.
+
+    Malformed inputs are :class:`ReportWarning` s (and listed at the end of the report), never
+    an error; only an ``out`` that cannot be written raises (ValueError)."""
     from meshless.study import check_writable
     out = pathlib.Path(out)
     check_writable(out, "results folder (--out)")
     data = gather(out, directory)
+    html = render_html(data)          # may add warnings (an unreadable figure)
     md = atomic_write_text(out / "report.md", render_markdown(data))
-    html = atomic_write_text(out / "report.html", render_html(data))
+    html = atomic_write_text(out / "report.html", html)
     return md, html
 
 
 # ------------------------------------------------------------------ README block
 
-def _read_csv(path):
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            return list(csv.DictReader(f))
-    except OSError:
-        return None
-
-
-def _num(s):
-    try:
-        v = float(s)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
-
-
-def _row_order(names):
-    order = {m: k for k, m in enumerate(methods())}
-    return sorted(names, key=lambda m: (order.get(m, len(order)), m))
-
-
-def _table_md(header, rows):
-    return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-                     + ["| " + " | ".join(r) + " |" for r in rows])
-
-
-def _sec_consistency(out):
-    rows = _read_csv(out / "consistency" / "orders.csv")
-    if not rows:
-        return None
-    sel = [r for r in rows if r.get("dim") == "2" and r.get("quantity") == "gradient"]
-    get = {(r["estimator"], r["arrangement"], r["neighbours"]): r for r in sel}
-    ests = ("sph", "sph-diff", "sph-corrected", "lanson-vila", "mls1", "mls2")
-    body = []
-    for e in ests:
-        fx, gr = get.get((e, "glass", "32")), get.get((e, "glass", "growing"))
-        if fx is None:
-            return None
-        body.append([e, f"{float(fx['order']):.2f}", f"{float(fx['ratio_finest']):.2f}",
-                     f"{float(gr['order']):.2f}" if gr else "-"])
-    for e in ("fem-p1", "fem-p2"):
-        r = get.get((e, "mesh", "-"))
-        if r is not None:
-            body.append([f"{e} (mesh, same DOF)", f"{float(r['order']):.2f}",
-                         f"{float(r['ratio_finest']):.2f}", "-"])
-    return ("**Consistent?** Gradient of sin(2 pi x) sin(2 pi y) on a 2D glass, n = 32..128 per "
-            "side (`consistency/orders.csv`; order = least-squares slope of the error against h, "
-            "ratio = error at the finest over the next-finest resolution):\n\n"
-            + _table_md(["estimator", "order, 32 neighbours", "finest ratio",
-                         "order, growing neighbours"], body))
-
-
-def _sec_contact(out):
-    l1 = _read_csv(out / "shocks" / "l1.csv")
-    orders = _read_csv(out / "shocks" / "orders.csv")
-    blip = _read_csv(out / "contact" / "blip.csv")
-    square = _read_csv(out / "contact" / "square.csv")
-    if not (l1 and orders and blip and square):
-        return None
-    L = {r["scheme"]: _num(r["l1"]) for r in l1
-         if r["problem"] == "sod" and r["n"] == "800" and r["quantity"] == "rho"}
-    O = {r["scheme"]: _num(r["order"]) for r in orders
-         if r["problem"] == "sod" and r["quantity"] == "rho" and r.get("config", "default") == "default"}
-    B = {(r["scheme"], _num(r["contrast"])): _num(r["blip"]) for r in blip}
-    t_last = max((_num(r["t"]) or 0.0) for r in square)
-    S = {r["scheme"]: _num(r["shape_error"]) for r in square if _num(r["t"]) == t_last}
-    schemes = _row_order(set(L) | set(B_s for B_s, _ in B) | set(S))
-    f = lambda v, spec: "-" if v is None else format(v, spec)   # noqa: E731
-    body = [[s, f(L.get(s), ".2e"), f(O.get(s), ".2f"), f(B.get((s, 4.0)), ".3f"),
-             f(B.get((s, 10.0)), ".3f"), f(S.get(s), ".3f")] for s in schemes]
-    return ("**Quiet and honest at a contact?** 1D Sod (L1 of rho at n = 800, order over "
-            "200..1600), pressure blip max|p - p0|/p0 of a 1D contact moving through the box "
-            f"(contrast 4 and 10), and the 2D square test's shape error at t = {t_last:g} "
-            "(`shocks/`, `contact/`):\n\n"
-            + _table_md(["scheme", "Sod L1(rho), n = 800", "Sod order", "blip, contrast 4",
-                         "blip, contrast 10", f"square shape error, t = {t_last:g}"], body))
-
-
-_WEAK_METHODS = ("efg1", "efg2", "efg1-plain", "efg1-split", "efg2-split", "fem-p1", "fem-p2")
-_WEAK_PROBLEMS = ("poisson-sine", "cantilever", "plate-hole", "heat", "interface-line",
-                  "interface-circle")
-
-
-def _sec_weak(out):
-    rows = _read_csv(out / "galerkin" / "orders.csv")
-    if not rows:
-        return None
-    O = {(r["method"], r["problem"]): _num(r["order"]) for r in rows if r.get("norm") == "l2"}
-    body = []
-    for m in _WEAK_METHODS:
-        cells = [("-" if O.get((m, p)) is None else f"{O[(m, p)]:.2f}") for p in _WEAK_PROBLEMS]
-        if any(c != "-" for c in cells):
-            body.append([m] + cells)
-    if not body:
-        return None
-    return ("**Weak form.** L2 convergence orders over three refinements "
-            "(`galerkin/orders.csv`):\n\n" + _table_md(["method", *_WEAK_PROBLEMS], body))
-
-
-def _sec_air(out):
-    rows = _read_csv(out / "galerkin" / "air_water.csv")
-    if not rows:
-        return None
-    near = {(r["method"], _num(r["density_ratio"])): r for r in rows}
-    names = list(dict.fromkeys(r["method"] for r in rows))
-    n = rows[0].get("n", "48")
-    body = []
-    for m in names:
-        a, b = near.get((m, 10.0)), near.get((m, 1000.0))
-        g = lambda r, k: "-" if r is None or _num(r[k]) is None else f"{_num(r[k]):.3g}"  # noqa: E731
-        body.append([m, g(a, "err_near"), g(a, "err_far"), g(b, "err_near")])
-    return (f"**Air on water** (static two-layer hydrostatic pressure, lattice, n = {n}; max "
-            "relative error of grad p within 2H of the interface / far from it, "
-            "`galerkin/air_water.csv`):\n\n"
-            + _table_md(["method", "ratio 10, near", "ratio 10, far", "ratio 1000, near"], body))
-
-
-def _cond(v):
-    if v >= 1e3:
-        m, e = f"{v:.1e}".split("e")
-        return f"{m}e{int(e)}"
-    return f"{v:.0f}"
-
-
-def _sec_conditioning(out):
-    rows = _read_csv(out / "conditioning" / "conditioning.csv")
-    if not rows:
-        return None
-    kernels = ("cubic", "quintic", "wendland_c2", "wendland_c4")
-    sets = (("1D lattice, H = 4 dx", "1", "lattice", 4.0), ("2D lattice, H = 3 dx", "2", "lattice", 3.0),
-            ("2D glass, H = 3 dx", "2", "glass", 3.0))
-    get = {(r["dim"], r["arrangement"], _num(r["H_over_dx"]), r["kernel"]): r for r in rows}
-    body = []
-    for label, dim, arr, ratio in sets:
-        cells = []
-        for j, k in enumerate(kernels):
-            r = get.get((dim, arr, ratio, k))
-            if r is None:
-                return None
-            c = ("cond " if j == 0 else "") + _cond(float(r["cond"]))
-            if arr == "glass":
-                neg = float(r["negative_fraction"])
-                c += f", {100 * neg:.0f}% negative" if neg > 0 else ", none"
-            cells.append(c)
-        body.append([label] + cells)
-    return ("**Does the implicit volume element work?** sum_j V_j W_ij = 1 solved directly "
-            "(`conditioning/`,\n`meshless study conditioning`): cond(K) and the fraction of "
-            "negative volumes V_i <= 0.\n\n" + _table_md(["set, H/dx", *kernels], body))
-
-
-#: README sections in order: (key = the bold lead of the section, builder)
-_SECTIONS = (("Consistent?", _sec_consistency), ("Quiet and honest at a contact?", _sec_contact),
-             ("Weak form.", _sec_weak), ("Air on water", _sec_air),
-             ("Does the implicit volume element work?", _sec_conditioning))
-
-
 def _old_sections(block):
-    """``{bold lead: text}`` of the sections of the current README block."""
+    """``{bold lead: text}`` of the sections of the current README block, in their order."""
     out, key, cur = {}, None, []
     for line in block.splitlines():
         m = re.match(r"\*\*(.+?)\*\*", line)
@@ -602,12 +694,51 @@ def _old_sections(block):
     return out
 
 
+def readme_sections(out="results", directory=None, data=None):
+    """The README sections the studies contribute: ``[(key, text or None, study)]`` in study
+    order, ``key`` the section's bold lead.
+
+    Each study module may define ``README_SECTIONS = ((key, build), ...)``, ``build(root) ->
+    str or None`` making the section's text from the results folder ``root`` (None: its inputs
+    are not there).  A builder that raises (a :class:`meshless.study.TableError` for a
+    malformed CSV, or anything else) gives None and a :class:`ReportWarning` naming the study
+    and the section."""
+    out = pathlib.Path(out)
+    if data is None:
+        data = gather(out, directory, sections=False)
+        data["modules"] = _load_studies([s["name"] for s in data["studies"]], directory,
+                                        data["warn"])
+    warn = data["warn"]
+    found = []
+    for name, mod in data["modules"].items():
+        entries = getattr(mod, "README_SECTIONS", ())
+        try:
+            entries = [(str(k), b) for k, b in entries]
+        except (TypeError, ValueError):
+            warn(f"study {name}: README_SECTIONS must be ((key, build), ...); ignored")
+            continue
+        for key, build in entries:
+            try:
+                text = build(out)
+                if text is not None and not isinstance(text, str):
+                    raise TypeError(f"returned a {type(text).__name__}, not a string")
+            except Exception as exc:   # noqa: BLE001 - never a crash (docs/reliability.md)
+                warn(f"README section {key!r} of study {name}: {type(exc).__name__}: "
+                     f"{str(exc)[:200]}; its current text is kept")
+                text = None
+            found.append((key, text, name))
+    return found
+
+
 def readme_block(out="results", old_block="", directory=None, link_root=None):
     """The README results block (without the markers): intro, headline table (links into
-    ``link_root``, default ``out``), then every README table rebuilt from the results' CSV
-    files, or kept from ``old_block`` when its inputs are missing."""
+    ``link_root``, default ``out``), then every study's README section, rebuilt from the
+    results, or kept from ``old_block`` when its inputs are missing or malformed.  Sections
+    keep the order they have in ``old_block``; new ones follow in study order; a section of
+    ``old_block`` that no study builds any more is kept where it was."""
     out = pathlib.Path(out)
-    data = gather(out, directory)
+    data = gather(out, directory, sections=False)
+    data["modules"] = _load_studies([s["name"] for s in data["studies"]], directory, data["warn"])
     rec = data.get("study_all") or {}
     when = (rec.get("finished") or "")[:10] or _dt.date.today().isoformat()
     took = f", {rec['seconds'] / 60:.0f} min on {rec.get('cpus', '?')} cores" \
@@ -622,8 +753,10 @@ def readme_block(out="results", old_block="", directory=None, link_root=None):
              "failed, see the table; the cost column, a wall-clock timing, is in the report):\n\n"
              + _headline_md(data, prefix=rel, exclude=README_EXCLUDE)]
     old = _old_sections(old_block)
-    for key, build in _SECTIONS:
-        text = build(out)
+    built = {key: text for key, text, _ in readme_sections(out, directory, data)}
+    keys = [k for k in old if k != "Headline."] + [k for k in built if k not in old]
+    for key in keys:
+        text = built.get(key)
         if text is None:
             text = old.get(key)
         if text:

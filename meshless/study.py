@@ -82,7 +82,9 @@ from meshless.io import atomic_write_text, to_jsonable
 __all__ = [
     "studies_dir", "list_studies", "load_study", "study_name", "case_hash", "run_study",
     "write_table", "write_index", "StudyRun", "check_writable", "default_cost", "study_status",
-    "CaseStatus", "format_status", "write_headline",
+    "CaseStatus", "format_status", "write_headline", "FAILURES", "failure_record",
+    "case_outcome", "status_text", "read_table", "TableError", "markdown_table", "scheme_order",
+    "report_section",
 ]
 
 ENV_STUDIES = "MESHLESS_STUDIES"
@@ -874,3 +876,321 @@ def write_index(out="results") -> pathlib.Path:
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
+
+
+# ------------------------------------------------------------------ failures as data
+
+def _failures():
+    import numpy as np
+    return (ValueError, ArithmeticError, np.linalg.LinAlgError)
+
+
+#: the errors a case records as its outcome instead of crashing: the engine's
+#: :class:`meshless.errors.Breakdown` (a ValueError), any other ValueError (a refusal, a metric
+#: refusing a NaN state), floating-point and linear-algebra errors
+FAILURES = _failures()
+
+#: the keys of a failed (or refused) case's record, besides ``status``
+FAILURE_KEYS = ("t_fail", "error", "particle", "quantity")
+_ERROR_CHARS = 2000
+
+
+def failure_record(exc, status="failed", t=None, where=None) -> dict:
+    """The one encoding of a case that did not run to its end, built from the exception.
+
+    Parameters
+    ----------
+    exc : BaseException
+        What the run raised.  A :class:`meshless.errors.Breakdown` gives its attributes
+        (``as_record()``: the time, the particle, the quantity); any other exception gives its
+        message and no particle or quantity.
+    status : ``"failed"`` (it broke down while running) or ``"unsupported"`` (the scheme
+        refused the problem at set-up, before any step).
+    t : float, optional
+        The time to record when the exception names none (the sample time a study was
+        heading for); ignored for ``"unsupported"``, whose ``t_fail`` is None.
+    where : str, optional
+        A prefix of the error text naming which run of a case failed (``"background run"``).
+
+    Returns
+    -------
+    dict
+        ``{"status", "t_fail", "error", "particle", "quantity"}``: ``error`` is
+        ``"Type: message"`` (at most 2000 characters), ``t_fail`` a float or None,
+        ``particle`` an int or None, ``quantity`` a string or None.
+
+    Examples
+    --------
+    >>> from meshless.errors import Breakdown
+    >>> exc = Breakdown("internal energy of particle 7 is -0.1", t=0.25, particle=7, quantity="u")
+    >>> rec = failure_record(exc)
+    >>> rec["status"], rec["t_fail"], rec["particle"], rec["quantity"]
+    ('failed', 0.25, 7, 'u')
+    >>> rec["error"]
+    'Breakdown: internal energy of particle 7 is -0.1'
+    >>> failure_record(ValueError("mfm needs a periodic box"), "unsupported")["t_fail"] is None
+    True
+    """
+    if status not in ("failed", "unsupported"):
+        raise ValueError(f"failure_record: status={status!r}; use 'failed' or 'unsupported'")
+    as_record = getattr(exc, "as_record", None)
+    if callable(as_record):
+        rec = dict(as_record())
+    else:
+        rec = {"error": f"{type(exc).__name__}: {exc}", "t_fail": None, "particle": None,
+               "quantity": None}
+    if rec.get("t_fail") is None and t is not None:
+        rec["t_fail"] = float(t)
+    if status == "unsupported":
+        rec["t_fail"] = None
+    err = str(rec.get("error") or type(exc).__name__)
+    if where:
+        err = f"{where}: {err}"
+    rec["error"] = err if len(err) <= _ERROR_CHARS else err[:_ERROR_CHARS - 3] + "..."
+    return {"status": status, **{k: rec.get(k) for k in FAILURE_KEYS}}
+
+
+def case_outcome(result) -> dict:
+    """``{"status", "t_fail", "error", "particle", "quantity"}`` of a case's result dict.
+
+    ``status`` is ``"ok"``, ``"failed"`` or ``"unsupported"``.  Reads the one encoding of
+    :func:`failure_record` and, for caches written before it, the older ones: a result with a
+    ``status`` but without ``particle`` / ``quantity`` (these read as None) and the
+    ``{"failed": message}`` of the contact and shocks studies (``t_fail`` None: the old record
+    kept no time).
+
+    Examples
+    --------
+    >>> case_outcome({"blip": 0.5})["status"]
+    'ok'
+    >>> case_outcome({"failed": "ValueError: u < 0"})["error"]
+    'ValueError: u < 0'
+    """
+    r = result if isinstance(result, dict) else {}
+    if "status" in r:
+        st = r["status"] if r["status"] in ("ok", "failed", "unsupported") else "failed"
+        return {"status": st, **{k: r.get(k) for k in FAILURE_KEYS}}
+    if "failed" in r:
+        return {"status": "failed", "t_fail": None, "error": str(r["failed"]), "particle": None,
+                "quantity": None}
+    return {"status": "ok", "t_fail": None, "error": None, "particle": None, "quantity": None}
+
+
+def status_text(result, width=110) -> str:
+    """The one-line status of a case for a table: ``ok``, ``failed at t = 0.31 (particle 12,
+    u): message`` or ``unsupported: message`` (the message cut to ``width`` characters).
+
+    Examples
+    --------
+    >>> status_text({"status": "failed", "t_fail": 0.3125, "error": "Breakdown: u < 0",
+    ...              "particle": 12, "quantity": "u"})
+    'failed at t = 0.312 (particle 12, u): Breakdown: u < 0'
+    >>> status_text({"status": "unsupported", "error": "ValueError: no"})
+    'unsupported: ValueError: no'
+    """
+    o = case_outcome(result)
+    if o["status"] == "ok":
+        return "ok"
+    msg = (o["error"] or "").splitlines()[0] if o["error"] else ""
+    msg = msg if len(msg) <= width else msg[:width - 3] + "..."
+    if o["status"] == "unsupported":
+        return f"unsupported: {msg}"
+    where = [f"particle {o['particle']}"] if o["particle"] is not None else []
+    where += [str(o["quantity"])] if o["quantity"] else []
+    head = "failed" + (f" at t = {o['t_fail']:.3g}" if isinstance(o["t_fail"], (int, float))
+                       and not isinstance(o["t_fail"], bool) else "")
+    return head + (f" ({', '.join(where)})" if where else "") + f": {msg}"
+
+
+# ------------------------------------------------------------------ reading tables back
+
+class TableError(ValueError):
+    """A results table (CSV) that cannot be used: unreadable, not text, a missing column or a
+    cell that is not a number where one is needed.  The message names the file and the field."""
+
+
+def read_table(path, columns=(), numeric=()):
+    """The rows of a CSV written by :func:`write_table`, validated.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    columns : the columns the caller reads (each must be in the header)
+    numeric : the columns whose cells must be numbers; they are returned as floats (an empty
+        cell, ``nan`` or ``inf`` as None)
+
+    Returns
+    -------
+    list of dict, or None when the file does not exist (the study has not been run).
+
+    Raises
+    ------
+    TableError
+        The file is unreadable or not UTF-8 text, has no header, lacks one of ``columns`` or
+        ``numeric``, or holds a non-numeric cell in a ``numeric`` column; the message names
+        the file, the column and the row.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "t.csv").write_text("scheme,l1\\nssph,0.5\\ndisph,\\n")
+    >>> read_table(d / "t.csv", ["scheme"], ["l1"])
+    [{'scheme': 'ssph', 'l1': 0.5}, {'scheme': 'disph', 'l1': None}]
+    >>> read_table(d / "t.csv", ["order"])
+    Traceback (most recent call last):
+    ...
+    meshless.study.TableError: ...t.csv: no column 'order' (its columns: scheme, l1)
+    """
+    import math
+    path = pathlib.Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise TableError(f"{path}: unreadable ({exc.strerror or type(exc).__name__})") from None
+    if b"\0" in raw:
+        raise TableError(f"{path}: a binary file, not a CSV table")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TableError(f"{path}: not UTF-8 text (byte {exc.start}); rewrite it with the "
+                         "study (meshless study NAME)") from None
+    try:
+        reader = csv.DictReader(_stdio.StringIO(text))
+        header = reader.fieldnames
+        rows = list(reader)
+    except csv.Error as exc:
+        raise TableError(f"{path}: not a CSV table ({exc})") from None
+    if not header:
+        raise TableError(f"{path}: empty, no header line")
+    for c in list(columns) + [c for c in numeric if c not in columns]:
+        if c not in header:
+            raise TableError(f"{path}: no column {c!r} (its columns: {', '.join(header)})")
+    out = []
+    for k, r in enumerate(rows, start=2):
+        if None in r:      # more cells than the header has columns
+            raise TableError(f"{path}, line {k}: {len(header) + len(r[None])} cells for "
+                             f"{len(header)} columns")
+        row = {key: ("" if v is None else v) for key, v in r.items()}
+        for c in numeric:
+            s = row[c].strip()
+            if s == "":
+                row[c] = None
+                continue
+            try:
+                v = float(s)
+            except ValueError:
+                raise TableError(f"{path}, line {k}: column {c!r} holds {s[:40]!r}, not a "
+                                 "number") from None
+            row[c] = v if math.isfinite(v) else None
+        out.append(row)
+    return out
+
+
+def markdown_table(header, rows) -> str:
+    """A pipe table from a header and rows of strings (cells with ``|`` escaped).
+
+    >>> print(markdown_table(["a", "b"], [["1", "x|y"]]))
+    | a | b |
+    |---|---|
+    | 1 | x\\|y |
+    """
+    esc = lambda c: str(c).replace("|", "\\|")   # noqa: E731
+    return "\n".join(["| " + " | ".join(esc(h) for h in header) + " |",
+                      "|" + "---|" * len(header)]
+                     + ["| " + " | ".join(esc(c) for c in r) + " |" for r in rows])
+
+
+def scheme_order(names) -> list:
+    """``names`` sorted in the one scheme order, ``meshless.hydro.SCHEMES`` (registration
+    order), other names after them alphabetically."""
+    from meshless.hydro import SCHEMES
+    order = {m: k for k, m in enumerate(SCHEMES)}
+    return sorted(names, key=lambda m: (order.get(m, len(order)), m))
+
+
+# ------------------------------------------------------------------ report sections
+
+def _read_text(path):
+    """``(text, None)`` or ``(None, reason)`` of a UTF-8 text file."""
+    try:
+        raw = pathlib.Path(path).read_bytes()
+    except OSError as exc:
+        return None, f"{path}: unreadable ({exc.strerror or type(exc).__name__})"
+    if b"\0" in raw:
+        return None, f"{path}: a binary file, not text"
+    try:
+        return raw.decode("utf-8"), None
+    except UnicodeDecodeError as exc:
+        return None, f"{path}: not UTF-8 text (byte {exc.start})"
+
+
+def report_section(out, items=(), rest=True, warn=None) -> str:
+    """The Markdown body of a study's section of ``meshless report``, from its result folder.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The study's result folder (``results/NAME``).
+    items : sequence
+        What to show, in order: a string (a paragraph), ``("table", STEM, caption)`` (the
+        ``STEM.md`` table :func:`write_table` wrote, under a ``### NAME/STEM`` heading) or
+        ``("figure", FILE, caption)`` (a PNG of the folder).  Items whose file is absent are
+        left out (a partial run).
+    rest : bool
+        Append every other ``*.md`` table and ``*.png`` figure of the folder, alphabetically,
+        so nothing a study wrote is missing from the report.
+    warn : callable(str), optional
+        Called with a line naming each table file that is not readable text (it is skipped).
+
+    Returns
+    -------
+    str
+        Markdown: paragraphs, ``### NAME/STEM`` headings followed by the table text, and
+        ``![NAME/FILE](NAME/FILE)`` image lines (paths relative to the results root).
+    """
+    out = pathlib.Path(out)
+    name = out.name
+    lines, shown = [], set()
+
+    def table(stem, caption=None):
+        f = out / f"{stem}.md"
+        shown.add(f.name)
+        if not f.is_file():
+            return
+        text, why = _read_text(f)
+        if text is None:
+            if warn is not None:
+                warn(why + "; left out of the report")
+            return
+        lines.extend([f"### {name}/{stem}", ""] + ([caption, ""] if caption else [])
+                     + [text.rstrip(), ""])
+
+    def figure(fname, caption=None):
+        f = out / fname
+        shown.add(f.name)
+        if not f.is_file():
+            return
+        lines.extend([f"![{name}/{fname}]({name}/{fname})", ""]
+                     + ([f"*{caption}*", ""] if caption else []))
+
+    for it in items:
+        if isinstance(it, str):
+            lines.extend([it, ""])
+        elif it[0] == "table":
+            table(it[1], it[2] if len(it) > 2 else None)
+        elif it[0] == "figure":
+            figure(it[1], it[2] if len(it) > 2 else None)
+        else:
+            raise ValueError(f"report_section: item {it!r:.60}: use a string, ('table', STEM, "
+                             "caption) or ('figure', FILE, caption)")
+    if rest and out.is_dir():
+        for f in sorted(out.glob("*.md")):
+            if f.name not in shown:
+                table(f.stem)
+        for f in sorted(out.glob("*.png")):
+            if f.name not in shown:
+                figure(f.name)
+    return "\n".join(lines).rstrip() + "\n" if lines else ""

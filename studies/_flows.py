@@ -1,14 +1,22 @@
-"""Helpers shared by the hydro studies (kh, noise, hydrostatic, acoustic; shocks and contact use
-:data:`ORDER`, :func:`schemes` and :func:`warm_up`); not a study itself
+"""Helpers shared by the hydro studies (kh, noise, hydrostatic, acoustic; shocks, contact and
+cost use :func:`schemes`, :func:`run` and :func:`warm_up`); not a study itself
 (``meshless study --list`` skips files starting with ``_``).
 
-* :data:`ORDER`, :func:`schemes`: every registered scheme, in table order (new ones join by name);
+* :func:`schemes`: every registered scheme, in the one scheme order (``hydro.SCHEMES``, in
+  registration order: a scheme a user registers joins every study by name);
 * :func:`run_options`: the ``hydro.run`` keywords of a scheme under the named settings;
+* :func:`run`: ``hydro.run`` whose failure is data: it raises :class:`CaseFailed` carrying the
+  case's record, ``"failed"`` (it broke down while running) or ``"unsupported"`` (the scheme
+  refuses the problem at set-up);
 * :func:`run_series`: a run through a list of sample times that survives a breakdown (the
-  samples before it are kept, the failure recorded) and tells "unsupported" (the scheme refuses
-  the problem at set-up) from "failed" (it broke down while running);
+  samples before it are kept, the failure recorded, told apart the same way);
 * :func:`status_text`: the one-line status of a case for the tables;
 * :func:`warm_up`: compile a scheme once per worker before a case is timed.
+
+A failed case is recorded in one encoding everywhere (:func:`meshless.study.failure_record`):
+``status`` ("ok", "failed" or "unsupported"), ``t_fail``, ``error``, ``particle`` and
+``quantity``, read from the attributes of the engine's :class:`meshless.errors.Breakdown`,
+never from its message.
 
 Settings (docs/studies-2d.md, "Settings"):
 
@@ -32,25 +40,56 @@ studies are imported by path, so this sibling is too).
 from __future__ import annotations
 
 import pathlib
-import re
 import tempfile
 import time
 
 import numpy as np
 
-#: every scheme of the engine, in table order (new schemes join by name)
-ORDER = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
+from meshless.study import FAILURES, failure_record, status_text  # noqa: F401 (re-exported)
+
 #: the SPH family's ``flow`` settings (module docstring)
 FLOW_SPH = {"kernel": "quintic", "neighbours": 40, "av": {"switch": "mm97", "balsara": True}}
 SETTINGS = ("flow", "default", "inviscid")
-#: errors a run can end with (the engine raises ValueError naming the particle and the fix)
-FAILURES = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
 def schemes():
-    """Every registered scheme: ORDER first, then the others alphabetically."""
+    """Every registered scheme, in the one scheme order (``meshless.hydro.SCHEMES``)."""
     from meshless.hydro import SCHEMES as registered
-    return tuple([s for s in ORDER if s in registered] + sorted(set(registered) - set(ORDER)))
+    return tuple(registered)
+
+
+class CaseFailed(Exception):
+    """A case's run failed or was refused; ``record`` is its :func:`failure_record`."""
+
+    def __init__(self, record):
+        super().__init__(record["error"])
+        self.record = record
+
+
+def classify(exc, problem, scheme, t=None, **options):
+    """The record of a run that raised ``exc``: ``"unsupported"`` when the scheme refuses the
+    problem at set-up (a run without steps, ``max_steps=0``, raises too), else ``"failed"``
+    (with the time, particle and quantity of a :class:`meshless.errors.Breakdown`, else ``t``)."""
+    from meshless import hydro
+    from meshless.errors import Breakdown
+    if not isinstance(exc, Breakdown) or exc.t in (None, 0.0):
+        opts = {k: v for k, v in options.items() if k not in ("max_steps", "progress")}
+        try:
+            hydro.run(problem, scheme=scheme, max_steps=0, progress=False, **opts)
+        except FAILURES as refusal:
+            return failure_record(refusal, "unsupported")
+    return failure_record(exc, "failed", t=t)
+
+
+def run(problem, scheme, **options):
+    """``hydro.run(problem, scheme=scheme, progress=False, **options)``; a failure raises
+    :class:`CaseFailed` with the case's record (:func:`classify`)."""
+    from meshless import hydro
+    try:
+        return hydro.run(problem, scheme=scheme, progress=False, **options)
+    except FAILURES as exc:
+        t = options.get("t_end", getattr(problem, "t_end", None))
+        raise CaseFailed(classify(exc, problem, scheme, t=t, **options)) from exc
 
 
 _WARM = set()
@@ -89,15 +128,6 @@ def run_options(scheme, settings):
     return {}
 
 
-def _t_from(msg, default):
-    """The time an engine error names ("... at t=1.21 ..."), else ``default``."""
-    m = re.search(r"at t=(?:np\.float64\()?([-+0-9.eE]+)", msg)
-    try:
-        return float(m.group(1)) if m else float(default)
-    except ValueError:
-        return float(default)
-
-
 def run_series(problem, scheme, times, measure, keep=(), **options):
     """Run ``problem`` with ``scheme`` through the increasing ``times``, measuring at each.
 
@@ -116,23 +146,24 @@ def run_series(problem, scheme, times, measure, keep=(), **options):
     -------
     dict
         ``t``, ``metrics`` (lists over the samples reached), ``states`` ({t: State}),
-        ``status`` ("ok"; "failed": the run or a metric raised after the last sample;
-        "unsupported": the scheme refused the problem before any step), ``error`` (one
-        "Type: message" or None), ``t_fail`` (the time the engine names, else the failing
-        sample time), ``steps``, ``cpu_s`` (process time, all threads).
+        ``steps``, ``cpu_s`` (process time, all threads), and the outcome
+        (:func:`meshless.study.failure_record`): ``status`` ("ok"; "failed": the run or a
+        metric raised after the last sample; "unsupported": the scheme refused the problem
+        before any step), ``error`` ("Type: message" or None), ``t_fail`` (the time of the
+        engine's Breakdown, else the failing sample time), ``particle`` and ``quantity`` (of
+        the Breakdown, else None).
     """
     from meshless import hydro
     times = sorted(float(t) for t in times)
     out = {"t": [], "metrics": [], "states": {}, "status": "ok", "error": None, "t_fail": None,
-           "steps": 0}
+           "particle": None, "quantity": None, "steps": 0}
     keep = {round(float(t), 9) for t in keep}
     c0 = time.process_time()
     try:        # set-up only (no step): does the scheme accept this problem at all?
         res = hydro.run(problem, scheme=scheme, t_end=times[-1], max_steps=0, progress=False,
                         **options)
     except FAILURES as exc:
-        out.update(status="unsupported", error=f"{type(exc).__name__}: {exc}",
-                   cpu_s=time.process_time() - c0)
+        out.update(failure_record(exc, "unsupported"), cpu_s=time.process_time() - c0)
         return out
     with tempfile.TemporaryDirectory() as tmp:
         ck = pathlib.Path(tmp) / "checkpoint.npz"
@@ -146,8 +177,7 @@ def run_series(problem, scheme, times, measure, keep=(), **options):
                     out["steps"] = int(res.steps)
                 m = measure(res.state, t)     # a metric refuses NaN states: also a failure
             except FAILURES as exc:
-                msg = f"{type(exc).__name__}: {exc}"
-                out.update(status="failed", error=msg, t_fail=_t_from(msg, t))
+                out.update(failure_record(exc, "failed", t=t))
                 break
             out["t"].append(t)
             out["metrics"].append(m)
@@ -155,17 +185,6 @@ def run_series(problem, scheme, times, measure, keep=(), **options):
                 out["states"][t] = res.state
     out["cpu_s"] = time.process_time() - c0
     return out
-
-
-def status_text(r, width=110):
-    """``ok``, ``failed at t = ...: message`` or ``unsupported: message`` (one short line)."""
-    if r.get("status", "ok") == "ok":
-        return "ok"
-    msg = (r.get("error") or "").splitlines()[0] if r.get("error") else ""
-    msg = msg if len(msg) <= width else msg[:width - 3] + "..."
-    if r["status"] == "failed":
-        return f"failed at t = {r['t_fail']:.3g}: {msg}"
-    return f"unsupported: {msg}"
 
 
 def sample_times(t_end, dt):

@@ -111,23 +111,20 @@ def _problems(params, dim):
 
 
 def _run_pair(prob, bg, scheme, opts):
-    """(status dict, pulse state, background state): both runs, or the failure."""
-    from meshless import hydro
+    """(status dict, pulse state, background state): both runs, or the failure (the record of
+    :func:`meshless.study.failure_record`, naming which run failed)."""
     c0 = time.process_time()
-    info = {"status": "ok", "error": None, "t_fail": None, "steps": 0}
+    info = {"status": "ok", "error": None, "t_fail": None, "particle": None, "quantity": None,
+            "steps": 0}
     states = []
     for which, pr in (("pulse", prob), ("background", bg)):
         try:
-            res = hydro.run(pr, scheme=scheme, progress=False, **opts)
-        except _flows.FAILURES as exc:
-            msg = f"{type(exc).__name__}: {exc}"
-            # a refusal at set-up is "unsupported", a breakdown while running "failed"
-            try:
-                hydro.run(pr, scheme=scheme, max_steps=0, progress=False, **opts)
-                info.update(status="failed", error=f"{which} run: {msg}",
-                            t_fail=_flows._t_from(msg, pr.t_end))
-            except _flows.FAILURES:
-                info.update(status="unsupported", error=msg)
+            res = _flows.run(pr, scheme, **opts)
+        except _flows.CaseFailed as fail:
+            rec = dict(fail.record)
+            if rec["status"] == "failed":
+                rec["error"] = f"{which} run: {rec['error']}"
+            info.update(rec)
             break
         info["steps"] += int(res.steps)
         states.append(res.state)

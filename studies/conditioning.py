@@ -109,3 +109,60 @@ def report(results, out, quick):
     fig.tight_layout()
     fig.savefig(out / "conditioning.png", dpi=110)
     plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "The implicit volume element sum_j V_j W_ij = 1 solved directly on lattices, perturbed "
+        "lattices and glasses: the condition number of K_ij = W(r_ij, H), the fraction of "
+        "negative volumes, the rms volume error and the minimum of the kernel's Fourier "
+        "transform.",
+        ("table", "conditioning", None),
+        ("figure", "conditioning.png", "cond(K) against H/dx per kernel and arrangement.")])
+
+
+def _cond(v):
+    if v >= 1e3:
+        m, e = f"{v:.1e}".split("e")
+        return f"{m}e{int(e)}"
+    return f"{v:.0f}"
+
+
+#: the README's rows: (label, dim, arrangement, H/dx)
+README_SETS = (("1D lattice, H = 4 dx", "1", "lattice", 4.0),
+               ("2D lattice, H = 3 dx", "2", "lattice", 3.0),
+               ("2D glass, H = 3 dx", "2", "glass", 3.0))
+
+
+def readme_conditioning(root):
+    """The README's "Does the implicit volume element work?" section from
+    ``root/conditioning/conditioning.csv`` (None when absent or incomplete)."""
+    from meshless.study import markdown_table, read_table
+    rows = read_table(root / "conditioning" / "conditioning.csv",
+                      ["dim", "arrangement", "kernel"],
+                      ["H_over_dx", "cond", "negative_fraction"])
+    if not rows:
+        return None
+    get = {(r["dim"], r["arrangement"], r["H_over_dx"], r["kernel"]): r for r in rows}
+    body = []
+    for label, dim, arr, ratio in README_SETS:
+        cells = []
+        for j, k in enumerate(KERNELS):
+            r = get.get((dim, arr, ratio, k))
+            if r is None:
+                return None
+            c = ("cond " if j == 0 else "") + ("-" if r["cond"] is None else _cond(r["cond"]))
+            if arr == "glass":
+                neg = r["negative_fraction"] or 0.0
+                c += f", {100 * neg:.0f}% negative" if neg > 0 else ", none"
+            cells.append(c)
+        body.append([label] + cells)
+    return ("**Does the implicit volume element work?** sum_j V_j W_ij = 1 solved directly "
+            "(`conditioning/`,\n`meshless study conditioning`): cond(K) and the fraction of "
+            "negative volumes V_i <= 0.\n\n" + markdown_table(["set, H/dx", *KERNELS], body))
+
+
+#: this study's sections of the README results block (meshless.report gathers them)
+README_SECTIONS = (("Does the implicit volume element work?", readme_conditioning),)

@@ -344,3 +344,56 @@ def headline(orders) -> dict:
     return {"consistency_order": {
         "label": "gradient consistency order", "table": "orders.md", "better": "higher",
         "values": {s: got.get(e) for s, e in SCHEME_ESTIMATOR.items()}}}
+
+
+# ------------------------------------------------------------------ report and README sections
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "Relative L2 error of each estimator of f = prod sin(2 pi x_a) and of its gradient "
+        "against h, at a fixed neighbour number and with a growing one (H ∝ h^1/2).",
+        ("table", "orders", "Least-squares order of the error against h per estimator, "
+                            "arrangement and neighbour regime; ratio_finest: error at the "
+                            "finest over the next-finest resolution."),
+        ("figure", "gradient_2d.png", "Gradient error against h in 2D."),
+        ("table", "errors", "Every measured error.")])
+
+
+#: the estimators of the README's "Consistent?" table, in its row order
+README_ESTIMATORS = ("sph", "sph-diff", "sph-corrected", "lanson-vila", "mls1", "mls2")
+
+
+def readme_consistency(root):
+    """The README's "Consistent?" section from ``root/consistency/orders.csv`` (None when
+    absent or when an estimator's fixed-neighbour row is missing)."""
+    from meshless.study import markdown_table, read_table
+    rows = read_table(root / "consistency" / "orders.csv",
+                      ["estimator", "arrangement", "neighbours", "quantity", "dim"],
+                      ["order", "ratio_finest"])
+    if not rows:
+        return None
+    sel = [r for r in rows if r["dim"] == "2" and r["quantity"] == "gradient"]
+    get = {(r["estimator"], r["arrangement"], r["neighbours"]): r for r in sel}
+    f2 = lambda v: "-" if v is None else f"{v:.2f}"   # noqa: E731
+    body = []
+    for e in README_ESTIMATORS:
+        fx, gr = get.get((e, "glass", "32")), get.get((e, "glass", "growing"))
+        if fx is None:
+            return None
+        body.append([e, f2(fx["order"]), f2(fx["ratio_finest"]),
+                     f2(gr["order"]) if gr else "-"])
+    for e in FEM:
+        r = get.get((e, "mesh", "-"))
+        if r is not None:
+            body.append([f"{e} (mesh, same DOF)", f2(r["order"]), f2(r["ratio_finest"]), "-"])
+    return ("**Consistent?** Gradient of sin(2 pi x) sin(2 pi y) on a 2D glass, n = 32..128 per "
+            "side (`consistency/orders.csv`; order = least-squares slope of the error against h, "
+            "ratio = error at the finest over the next-finest resolution):\n\n"
+            + markdown_table(["estimator", "order, 32 neighbours", "finest ratio",
+                              "order, growing neighbours"], body))
+
+
+#: this study's sections of the README results block (meshless.report gathers them)
+README_SECTIONS = (("Consistent?", readme_consistency),)

@@ -6,7 +6,8 @@ its generalisations do not; artificial conductivity (``ssph-ac``) smears the con
 Cases: the 1D moving contact at density contrast 4 and 10, and the 2D square (static and moving
 with Hopkins' bulk velocity), for every registered scheme.
 Tables: ``blip.csv`` (scheme, contrast, blip, width), ``square.csv`` (scheme, t, shape_error;
-static square) and ``square_moving.csv`` (same columns, moving square). Figures: p/p0 at the
+static square), ``square_moving.csv`` (same columns, moving square) and ``failed.csv`` (the
+cases a scheme broke down on or refused, with the time, particle and quantity). Figures: p/p0 at the
 contacts, density and pressure maps of the square side by side at the final time, shape error
 vs time.
 """
@@ -61,10 +62,9 @@ def run_snapshots(problem, scheme, times, kernel=None, neighbours=None):
 
     Uses ``meshless.hydro.run(..., snapshots=times)``; returns ``(result, [(t, state), ...])``.
     """
-    from meshless import hydro
     times = sorted(float(t) for t in times)
-    res = hydro.run(problem, scheme=scheme, t_end=times[-1], snapshots=times, progress=False,
-                    **_options(kernel, neighbours))
+    res = _flows.run(problem, scheme, t_end=times[-1], snapshots=times,
+                     **_options(kernel, neighbours))
     snaps = _snapshot_list(res)
     if not snaps or abs(snaps[-1][0] - times[-1]) > 1e-9 * max(1.0, times[-1]):
         snaps = [s for s in snaps if abs(s[0] - times[-1]) > 1e-12] + [(times[-1], res.state)]
@@ -89,14 +89,14 @@ def _snapshot_list(res):
 
 def run_blip(params):
     """Moving contact (1D or 2D slab): blip and width at t_end, plus p/p0 and rho along x."""
-    from meshless import hydro, problems
+    from meshless import problems
     from meshless.problems import state_arrays
     prob = problems.get("contact", dim=params.get("dim", 1), n=params["n"],
                         contrast=params["contrast"])
     warm_up(params["scheme"], params.get("dim", 1))
     t0 = time.perf_counter()
-    res = hydro.run(prob, scheme=params["scheme"], t_end=params["t_end"], progress=False,
-                    **_options(params.get("kernel"), params.get("neighbours")))
+    res = _flows.run(prob, params["scheme"], t_end=params["t_end"],
+                     **_options(params.get("kernel"), params.get("neighbours")))
     cpu = time.perf_counter() - t0
     m = prob.measure(res.state, params["t_end"])
     s = state_arrays(res.state)
@@ -135,22 +135,35 @@ def run_square(params):
 
 
 def run_case(params: dict) -> dict:
-    """Dispatch on ``params["test"]``: ``blip`` or ``square``. A scheme that breaks down (a
-    ValueError from the engine) is a measured result ``{"failed": message}`` (``failed.csv``)."""
+    """Dispatch on ``params["test"]``: ``blip`` or ``square``. A scheme that breaks down (the
+    engine's Breakdown) or refuses the problem is a measured result, the record of
+    :func:`meshless.study.failure_record` (``failed.csv``)."""
     if params["test"] not in ("blip", "square"):
         raise ValueError(f"unknown test {params['test']!r}: 'blip' or 'square'")
     try:
         return run_blip(params) if params["test"] == "blip" else run_square(params)
-    except ValueError as exc:
-        return {"failed": str(exc).splitlines()[0][:300]}
+    except _flows.CaseFailed as fail:
+        return fail.record
+    except _flows.FAILURES as exc:      # a measure refusing the final state
+        return _flows.failure_record(exc, "failed", t=params["t_end"])
+
+
+#: columns of ``failed.csv``: the case, then its record (meshless.study.failure_record)
+FAILED_COLUMNS = ["test", "dim", "scheme", "contrast", "moving", "n", "status", "t_fail",
+                  "particle", "quantity", "error"]
 
 
 def report(results, out, quick):
     """blip.csv, square.csv, square_moving.csv and the figures."""
     import matplotlib.pyplot as plt
 
-    from meshless.study import write_headline, write_table
+    from meshless.study import case_outcome, write_headline, write_table
     out.mkdir(parents=True, exist_ok=True)
+    failed = [(p, case_outcome(r)) for p, r in results if case_outcome(r)["status"] != "ok"]
+    write_table([{"test": p["test"], "dim": p.get("dim", 2), "scheme": p["scheme"],
+                  "contrast": p.get("contrast"), "moving": p.get("moving"), "n": p["n"], **o}
+                 for p, o in failed], out / "failed", FAILED_COLUMNS)
+    results = [(p, r) for p, r in results if case_outcome(r)["status"] == "ok"]
     blips = [(p, r) for p, r in results if p["test"] == "blip" and p.get("dim", 1) == 1]
     blips2 = [(p, r) for p, r in results if p["test"] == "blip" and p.get("dim", 1) == 2]
     squares = [(p, r) for p, r in results if p["test"] == "square"]
@@ -244,3 +257,63 @@ def headline(blips, squares) -> dict:
             "square_error": {"label": "square shape error" + (f", t = {t_sq:g}" if t_sq else ""),
                              "table": "square.md", "better": "lower",
                              "values": {s: sq.get(s) for s in SCHEMES}}}
+
+
+# ------------------------------------------------------------------ report and README sections
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "The pressure blip max|p - p0|/p0 of a contact in pressure equilibrium moving "
+        "through a periodic box, and the square test's shape error (area-weighted L1 of "
+        "rho against the initial square).",
+        ("table", "blip", "1D moving contact: blip and width of the contact at t_end."),
+        ("figure", "blip_profiles.png", "p/p0 and rho across the 1D contacts."),
+        ("table", "blip_2d", "The same contact as a 2D slab."),
+        ("figure", "blip_profiles_2d.png", None),
+        ("table", "square", "Static square: shape error against time."),
+        ("figure", "square_maps.png", "Density and pressure of the static square at the end."),
+        ("figure", "square_error.png", None),
+        ("table", "square_moving", "Moving square (Hopkins' bulk velocity)."),
+        ("figure", "square_moving_maps.png", None),
+        ("figure", "square_moving_error.png", None),
+        ("table", "failed", "Cases a scheme broke down on (with the time, particle and "
+                            "quantity) or refused."),
+        ("table", "cost", "Particles, steps and CPU seconds per case.")])
+
+
+def readme_contact(root):
+    """The README's "Quiet and honest at a contact?" section: the Sod L1 and order of the
+    shocks study (``root/shocks/l1.csv``, ``orders.csv``) beside this study's blips and square
+    error (``root/contact/blip.csv``, ``square.csv``); None unless all four are there."""
+    from meshless.study import markdown_table, read_table, scheme_order
+    l1 = read_table(root / "shocks" / "l1.csv", ["scheme", "problem", "n", "quantity"], ["l1"])
+    orders = read_table(root / "shocks" / "orders.csv", ["scheme", "problem", "quantity"],
+                        ["order"])
+    blip = read_table(root / "contact" / "blip.csv", ["scheme"], ["contrast", "blip"])
+    square = read_table(root / "contact" / "square.csv", ["scheme"], ["t", "shape_error"])
+    if not (l1 and orders and blip and square):
+        return None
+    L = {r["scheme"]: r["l1"] for r in l1
+         if r["problem"] == "sod" and r["n"] == "800" and r["quantity"] == "rho"}
+    O = {r["scheme"]: r["order"] for r in orders
+         if r["problem"] == "sod" and r["quantity"] == "rho"
+         and r.get("config", "default") == "default"}
+    B = {(r["scheme"], r["contrast"]): r["blip"] for r in blip}
+    t_last = max((r["t"] or 0.0) for r in square)
+    S = {r["scheme"]: r["shape_error"] for r in square if r["t"] == t_last}
+    schemes = scheme_order(set(L) | {s for s, _ in B} | set(S))
+    f = lambda v, spec: "-" if v is None else format(v, spec)   # noqa: E731
+    body = [[s, f(L.get(s), ".2e"), f(O.get(s), ".2f"), f(B.get((s, 4.0)), ".3f"),
+             f(B.get((s, 10.0)), ".3f"), f(S.get(s), ".3f")] for s in schemes]
+    return ("**Quiet and honest at a contact?** 1D Sod (L1 of rho at n = 800, order over "
+            "200..1600), pressure blip max|p - p0|/p0 of a 1D contact moving through the box "
+            f"(contrast 4 and 10), and the 2D square test's shape error at t = {t_last:g} "
+            "(`shocks/`, `contact/`):\n\n"
+            + markdown_table(["scheme", "Sod L1(rho), n = 800", "Sod order", "blip, contrast 4",
+                              "blip, contrast 10", f"square shape error, t = {t_last:g}"], body))
+
+
+#: this study's sections of the README results block (meshless.report gathers them)
+README_SECTIONS = (("Quiet and honest at a contact?", readme_contact),)

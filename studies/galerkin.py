@@ -381,3 +381,78 @@ def report(results, out, quick):
     _plot_work_precision(rows, out / "work_precision.png")
     _plot_heat_dt(rows, out / "heat_dt.png")
     _plot_air_water(aw, out / "air_water.png")
+
+
+# ------------------------------------------------------------------ report and README sections
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "EFG of order 1 and 2 against scikit-fem P1/P2 on the same problems: convergence "
+        "orders, work against precision, interfaces (plain, split and ridge enrichment) and "
+        "the static air-on-water column.",
+        ("table", "orders", "Fitted orders per method, problem and norm."),
+        ("figure", "convergence.png", "Error against h."),
+        ("table", "interface", "The interface problems: orders and the finest errors."),
+        ("table", "work_precision", "Error against CPU time."),
+        ("figure", "work_precision.png", None),
+        ("table", "air_water", "Static two-layer column: max relative error of grad p near "
+                               "the interface and far from it."),
+        ("figure", "air_water.png", None),
+        ("table", "heat_dt", "The heat equation's time-step refinement."),
+        ("figure", "heat_dt.png", None),
+        ("table", "errors", "Every measured error.")])
+
+
+#: the rows and columns of the README's "Weak form." table
+README_WEAK_METHODS = ("efg1", "efg2", "efg1-plain", "efg1-split", "efg2-split", "fem-p1",
+                       "fem-p2")
+README_WEAK_PROBLEMS = ("poisson-sine", "cantilever", "plate-hole", "heat", "interface-line",
+                        "interface-circle")
+
+
+def readme_weak(root):
+    """The README's "Weak form." section from ``root/galerkin/orders.csv``."""
+    from meshless.study import markdown_table, read_table
+    rows = read_table(root / "galerkin" / "orders.csv", ["method", "problem", "norm"], ["order"])
+    if not rows:
+        return None
+    O = {(r["method"], r["problem"]): r["order"] for r in rows if r["norm"] == "l2"}
+    body = []
+    for m in README_WEAK_METHODS:
+        cells = [("-" if O.get((m, p)) is None else f"{O[(m, p)]:.2f}")
+                 for p in README_WEAK_PROBLEMS]
+        if any(c != "-" for c in cells):
+            body.append([m] + cells)
+    if not body:
+        return None
+    return ("**Weak form.** L2 convergence orders over three refinements "
+            "(`galerkin/orders.csv`):\n\n"
+            + markdown_table(["method", *README_WEAK_PROBLEMS], body))
+
+
+def readme_air(root):
+    """The README's "Air on water" section from ``root/galerkin/air_water.csv``."""
+    from meshless.study import markdown_table, read_table
+    rows = read_table(root / "galerkin" / "air_water.csv", ["method", "n"],
+                      ["density_ratio", "err_near", "err_far"])
+    if not rows:
+        return None
+    near = {(r["method"], r["density_ratio"]): r for r in rows}
+    names = list(dict.fromkeys(r["method"] for r in rows))
+    n = rows[0]["n"] or "48"
+    g = lambda r, k: "-" if r is None or r[k] is None else f"{r[k]:.3g}"  # noqa: E731
+    body = []
+    for m in names:
+        a, b = near.get((m, 10.0)), near.get((m, 1000.0))
+        body.append([m, g(a, "err_near"), g(a, "err_far"), g(b, "err_near")])
+    return (f"**Air on water** (static two-layer hydrostatic pressure, lattice, n = {n}; max "
+            "relative error of grad p within 2H of the interface / far from it, "
+            "`galerkin/air_water.csv`):\n\n"
+            + markdown_table(["method", "ratio 10, near", "ratio 10, far", "ratio 1000, near"],
+                             body))
+
+
+#: this study's sections of the README results block (meshless.report gathers them)
+README_SECTIONS = (("Weak form.", readme_weak), ("Air on water", readme_air))

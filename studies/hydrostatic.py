@@ -109,6 +109,7 @@ def _series(prob, params, metric, keys):
     r = _flows.run_series(prob, params["scheme"], times, measure, keep=[params["t_end"]], **opts)
     out = {"t": r["t"], **{k: [m.get(k) for m in r["metrics"]] for k in keys},
            "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
+           "particle": r["particle"], "quantity": r["quantity"],
            "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
            "options": opts}
     return r, out

@@ -95,7 +95,8 @@ def run_case(params: dict) -> dict:
                      "y": s["x"][:, 1].astype(np.float32),
                      "rho": s["rho"].astype(np.float32)})
     return {"t": r["t"], "M": [m["M"] for m in r["metrics"]], "status": r["status"],
-            "error": r["error"], "t_fail": r["t_fail"], "steps": r["steps"],
+            "error": r["error"], "t_fail": r["t_fail"], "particle": r["particle"],
+            "quantity": r["quantity"], "steps": r["steps"],
             "cpu_s": r["cpu_s"], "n_particles": prob.n_particles, "maps": maps,
             "options": opts}
 

@@ -130,6 +130,7 @@ def run_gresho(params):
     out = {"t": r["t"], "l1_vphi": [m["l1_vphi"] for m in r["metrics"]],
            "l1_vphi_particles": [m["l1_vphi_particles"] for m in r["metrics"]],
            "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
+           "particle": r["particle"], "quantity": r["quantity"],
            "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
            "options": opts}
     st = r["states"].get(float(params["t_end"]))
@@ -163,7 +164,8 @@ def run_shear(params):
     out = {"orbits": [t / P for t in r["t"]],
            **{k: [m.get(k) for m in r["metrics"]] for k in keys},
            "status": r["status"], "error": r["error"],
-           "t_fail": r["t_fail"], "orbit_fail": None if r["t_fail"] is None else r["t_fail"] / P,
+           "t_fail": r["t_fail"], "particle": r["particle"], "quantity": r["quantity"],
+           "orbit_fail": None if r["t_fail"] is None else r["t_fail"] / P,
            "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
            "options": opts, "orbit": P}
     if r["status"] == "unsupported":

@@ -39,6 +39,9 @@ NOH_FULL = {1: (100, 200, 400), 2: (30, 60)}
 #: the failure row: schemes with their own support run at SPH's 1D neighbour number
 SPH_SUPPORT_FAILURES = {"efg": 8.0}
 QUANTITIES = ("rho", "v", "p")
+#: columns of ``failed.csv``: the case, then its record (meshless.study.failure_record)
+FAILED_COLUMNS = ["test", "problem", "dim", "n", "scheme", "neighbours", "alpha", "status",
+                  "t_fail", "particle", "quantity", "error"]
 #: (problem, dim) -> resolutions n (particles per tube in 1D, layers along x in 2D)
 SIZES_QUICK = {("sod", 1): (200, 400, 800, 1600), ("strong_shock", 1): (100, 200, 400)}
 SIZES_FULL = {("sod", 1): (200, 400, 800, 1600, 3200, 6400),
@@ -110,16 +113,16 @@ def cases(quick: bool) -> list[dict]:
 
 
 def run_problem(problem, scheme, kernel=None, neighbours=None, t_end=None):
-    """``meshless.hydro.run`` with only the options that are set (None: the engine default)."""
-    from meshless import hydro
-    kw = {"scheme": scheme, "progress": False}
+    """``meshless.hydro.run`` with only the options that are set (None: the engine default);
+    a failure raises ``_flows.CaseFailed`` carrying the case's record."""
+    kw = {}
     if kernel is not None:
         kw["kernel"] = kernel
     if neighbours is not None:
         kw["neighbours"] = neighbours
     if t_end is not None:
         kw["t_end"] = t_end
-    return hydro.run(problem, **kw)
+    return _flows.run(problem, scheme, **kw)
 
 
 def tube_profile(problem, state, t, max_points=4000):
@@ -156,11 +159,11 @@ def run_strong(params: dict) -> dict:
     density sum_j m_j W_ij (the two differ for DISPH: docs/hydro.md, "Strong shocks")."""
     import warnings
 
-    from meshless import hydro, neighbors, problems
+    from meshless import neighbors, problems
     from meshless.kernels import get as kernel
     prob = problems.get("strong_shock", dim=1, n=params["n"])
     warm_up(params["scheme"], 1)
-    kw = {"scheme": params["scheme"], "progress": False}
+    kw = {}
     if params.get("neighbours") is not None:
         kw["neighbours"] = params["neighbours"]
     if params.get("alpha") is not None:
@@ -168,7 +171,7 @@ def run_strong(params: dict) -> dict:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = hydro.run(prob, **kw)
+        res = _flows.run(prob, params["scheme"], **kw)
     cpu = time.perf_counter() - t0
     st = res.state
     pl = neighbors.pairs(st.x, st.H, box=prob.box, mode="gather")
@@ -184,11 +187,11 @@ def run_strong(params: dict) -> dict:
 
 def run_soundwave(params: dict) -> dict:
     """Sound wave (amplitude 1e-6, one period): L1(v)/A and L1(rho)/A at t = 1."""
-    from meshless import hydro, problems
+    from meshless import problems
     prob = problems.get("soundwave", dim=params["dim"], n=params["n"])
     warm_up(params["scheme"], params["dim"])
     t0 = time.perf_counter()
-    res = hydro.run(prob, scheme=params["scheme"], progress=False)
+    res = _flows.run(prob, params["scheme"])
     cpu = time.perf_counter() - t0
     m = prob.measure(res.state, prob.t_end)
     return {"l1_v_rel": m["l1_v_rel"], "l1_rho_rel": m["l1_rho_rel"], "steps": int(res.steps),
@@ -198,11 +201,11 @@ def run_soundwave(params: dict) -> dict:
 def run_noh(params: dict) -> dict:
     """Noh implosion: L1 errors in Spheral's window, post-shock mean density (exact 4 planar,
     16 cylindrical) and the wall-heating density at the centre."""
-    from meshless import hydro, problems
+    from meshless import problems
     prob = problems.get("noh", dim=params["dim"], n=params["n"])
     warm_up(params["scheme"], params["dim"])
     t0 = time.perf_counter()
-    res = hydro.run(prob, scheme=params["scheme"], progress=False)
+    res = _flows.run(prob, params["scheme"])
     cpu = time.perf_counter() - t0
     m = prob.measure(res.state, prob.t_end)
     return {"l1_rho": m["l1_rho"], "post_shock_rho": m["post_shock_rho"],
@@ -235,13 +238,16 @@ def soundwave_tables(results, out):
 
 
 def run_case(params: dict) -> dict:
-    """One case; a scheme that breaks down on it (a ValueError from the engine: negative
-    energy or volume, time-step collapse, ...) is a measured result, ``{"failed": message}``,
-    listed in ``failed.csv``, not a crashed case."""
+    """One case; a scheme that breaks down on it (the engine's Breakdown: negative energy or
+    volume, time-step collapse, ...) or refuses it at set-up is a measured result, the record
+    of :func:`meshless.study.failure_record` (``status`` "failed" or "unsupported", ``t_fail``,
+    ``error``, ``particle``, ``quantity``), listed in ``failed.csv``, not a crashed case."""
     try:
         return _run_case(params)
-    except ValueError as exc:
-        return {"failed": str(exc).splitlines()[0][:300]}
+    except _flows.CaseFailed as fail:
+        return fail.record
+    except _flows.FAILURES as exc:      # a measure refusing the final state
+        return _flows.failure_record(exc, "failed", t=params.get("t_end"))
 
 
 def _run_case(params: dict) -> dict:
@@ -328,15 +334,14 @@ def report(results, out, quick):
     figures."""
     import matplotlib.pyplot as plt
 
-    from meshless.study import write_headline, write_table
+    from meshless.study import case_outcome, write_headline, write_table
     out.mkdir(parents=True, exist_ok=True)
-    failed = [(p, r) for p, r in results if "failed" in r]
+    failed = [(p, case_outcome(r)) for p, r in results if case_outcome(r)["status"] != "ok"]
     write_table([{"test": p.get("test", "tube"), "problem": p["problem"], "dim": p["dim"],
                   "n": p["n"], "scheme": p["scheme"], "neighbours": p.get("neighbours"),
-                  "alpha": p.get("alpha"), "failed": r["failed"]} for p, r in failed],
-                out / "failed", ["test", "problem", "dim", "n", "scheme", "neighbours", "alpha",
-                                 "failed"])
-    results = [(p, r) for p, r in results if "failed" not in r]
+                  "alpha": p.get("alpha"), **o} for p, o in failed],
+                out / "failed", FAILED_COLUMNS)
+    results = [(p, r) for p, r in results if case_outcome(r)["status"] == "ok"]
     strong = [(p, r) for p, r in results if p.get("test") == "strong"]
     sound = [(p, r) for p, r in results if p.get("test") == "soundwave"]
     noh = [(p, r) for p, r in results if p.get("test") == "noh"]

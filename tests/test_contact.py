@@ -13,7 +13,6 @@
   (ssph and disph at contrast 4 and on the square in the default run, the rest slow).
 """
 
-SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
 import csv
 import functools
 
@@ -23,6 +22,9 @@ import readme_tables as readme
 from meshless import problems
 
 from meshless import hydro  # noqa: E402  (a broken engine must fail these tests, not skip them)
+
+#: the schemes of the README's contact table (its rows, in the one scheme order)
+SCHEMES = tuple(readme.table("Sod order"))
 
 
 @functools.lru_cache(maxsize=None)

@@ -20,8 +20,8 @@ def test_readme_tour_runs_as_printed():
         exec(compile(tour_code(), "README tour", "exec"), ns)
     lines = out.getvalue().splitlines()
     # the comments next to the prints state what they print
-    assert lines[0].split() == "['ssph', 'ssph-ac', 'disph', 'ydisph', 've', 'spsph', 'efg', " \
-                               "'mfm']".split()
+    assert lines[0].split() == "['ssph', 'ssph-ac', 'disph', 'ydisph', 've', 'spsph', 'mfm', " \
+                               "'efg']".split()
     assert "'rho'" in lines[1]
     assert lines[2].startswith("['sod', 'strong_shock', 'contact', 'square', 'soundwave', 'noh', "
                                "'kh', 'gresho'")

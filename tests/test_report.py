@@ -65,8 +65,8 @@ def test_report_names_every_method_and_study_and_shows_missing(reduced, capsys):
     assert cli.main(["report", "--out", str(out), "--studies-dir", str(d)]) == 0
     md = (out / "report.md").read_text()
     head, rows = _md_table(md, "method")
-    assert [r[0] for r in rows] == list(report.methods())
-    assert set(report.METHODS) <= {r[0] for r in rows}           # every scheme has a row
+    from meshless import hydro
+    assert [r[0] for r in rows] == list(report.methods()) == list(hydro.SCHEMES)  # one order
     assert len(head) == 1 + len(report.QUESTIONS)
     assert head[1] == "gradient order (higher)"                   # the study's own label
     cells = {r[0]: dict(zip(head[1:], r[1:])) for r in rows}
@@ -182,19 +182,30 @@ def _results_from_readme(out):
                ["dim", "kernel", "arrangement", "H_over_dx", "cond", "negative_fraction"], rows)
 
 
+#: the README sections and the study that writes each (README_SECTIONS of studies/*.py)
+README_KEYS = {"Consistent?": "consistency", "Quiet and honest at a contact?": "contact",
+               "Weak form.": "galerkin", "Air on water": "galerkin",
+               "Does the implicit volume element work?": "conditioning"}
+
+
 def test_readme_block_rebuilt_from_the_csvs_reproduces_the_readme_tables(tmp_path):
     readme = _readme_copy(tmp_path)
-    before = _sections(readme.read_text())
-    assert set(before) >= {k for k, _ in report._SECTIONS}
+    orig_text = readme.read_text()
+    before = _sections(orig_text)
+    assert set(before) >= set(README_KEYS)
     out = tmp_path / "results"
     _results_from_readme(out)
-    for key, build in report._SECTIONS:                 # rebuilt, not kept from the old text
-        assert build(out) is not None, key
+    built = {k: (text, who) for k, text, who in report.readme_sections(out)}
+    assert {k: who for k, (_, who) in built.items()} == README_KEYS   # each study its own
+    for key in README_KEYS:                             # rebuilt, not kept from the old text
+        assert built[key][0] is not None, key
+        assert built[key][0] == before[key], key        # the same text, number for number
     report.update_readme(readme, out)
     text = readme.read_text()
     after = _sections(text)
-    for key, _ in report._SECTIONS:
-        assert after[key] == before[key], key           # the same text, number for number
+    assert list(after) == list(before)                  # the sections keep their order
+    for key in README_KEYS:
+        assert after[key] == before[key], key
     assert "**Headline.**" in text and "| method |" in text
     # outside the markers nothing changed
     orig = (REPO / "README.md").read_text()
@@ -209,7 +220,7 @@ def test_readme_block_keeps_tables_whose_results_are_missing(tmp_path):
     before = _sections(readme.read_text())
     report.update_readme(readme, tmp_path / "empty")
     after = _sections(readme.read_text())
-    for key, _ in report._SECTIONS:
+    for key in README_KEYS:
         assert after[key] == before[key], key
     head, rows = _md_table(readme.read_text(), "method")
     assert all(c == "missing" for r in rows for c in r[1:])
@@ -264,3 +275,240 @@ def test_write_headline_stores_nan_as_null(tmp_path):
                                                                 "b": float("inf"), "c": None}}})
     doc = json.loads(p.read_text())
     assert doc["e0_noise"]["values"] == {"a": 0.25, "b": None, "c": None}
+
+
+def _headlines_from_readme(out):
+    """headline.json files, one per study, holding the README's headline table (its labels,
+    directions, links and printed values), and the study_all.json its intro quotes."""
+    import readme_tables as rt
+    key = rt.headline_key()
+    tab = rt.table(key)
+    header = list(next(iter(tab.values())))[1:]
+    questions = [q for q, _, _ in report.QUESTIONS if q not in report.README_EXCLUDE]
+    assert len(header) == len(questions)
+    docs = {}
+    for q, col in zip(questions, header):
+        label, better = re.fullmatch(r"(.*) \((lower|higher|closer to 1)\)", col).groups()
+        link = next(re.search(r"\]\(results/(\w+)/([\w.]+)\)", r[col]) for r in tab.values()
+                    if "](" in r[col])
+        study_name, table = link.groups()
+        values = {}
+        for m, r in tab.items():
+            nums = rt._NUM.findall(r[col])
+            values[m] = float(nums[0]) if nums and r[col] != "missing" else None
+        docs.setdefault(study_name, {})[q] = {"label": label, "better": better, "table": table,
+                                              "values": values}
+    for study_name, doc in docs.items():
+        (out / study_name).mkdir(parents=True, exist_ok=True)
+        study.write_headline(out / study_name, doc)
+    intro = (REPO / "README.md").read_text().split(report.BEGIN)[1].split("\n\n")[0]
+    when, minutes, cpus = re.search(r"\((\d{4}-\d\d-\d\d), (\d+) min on (\d+) cores\)",
+                                    intro).groups()
+    (out / "study_all.json").write_text(json.dumps(
+        {"seconds": 60.0 * float(minutes), "studies": sorted(docs), "quick": True,
+         "cpus": int(cpus), "finished": f"{when}T12:00:00"}))
+
+
+def test_readme_report_reproduces_the_whole_results_block(tmp_path):
+    """``meshless report --readme`` over results holding the README's numbers rewrites the
+    block to exactly what it is: intro, headline (links, bold best values, missing cells) and
+    every study's section, in order."""
+    readme = _readme_copy(tmp_path)
+    out = tmp_path / "results"
+    _results_from_readme(out)
+    _headlines_from_readme(out)
+    assert cli.main(["report", "--out", str(out), "--readme", str(readme)]) == 0
+    assert readme.read_text() == (REPO / "README.md").read_text()
+
+
+# ------------------------------------------------------------------ malformed inputs (issue 17)
+
+def _report_warnings(capsys, out, readme=None, studies=None):
+    """``meshless report`` on ``out``: exit 0, no traceback; the warning lines it printed
+    (each once), and they are ReportWarnings of the API too."""
+    argv = ["report", "--out", str(out)] + (["--readme", str(readme)] if readme else []) \
+        + (["--studies-dir", str(studies)] if studies else [])
+    capsys.readouterr()
+    assert cli.main(argv) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = [s[len("meshless report: warning: "):] for s in err.splitlines()
+             if s.startswith("meshless report: warning: ")]
+    assert lines and len(lines) == len(set(lines)), err
+    with pytest.warns(report.ReportWarning) as rec:
+        report.write_report(out, studies)
+        if readme:
+            report.update_readme(readme, out, studies)
+    assert {str(w.message) for w in rec} == set(lines)
+    return lines, err
+
+
+@pytest.mark.parametrize("field,value,says", [
+    ("better", ["lower"], "better is [\"lower\"], not one of"),
+    ("label", 3, "label is 3, not a string"),
+    ("table", 7, "table is 7, not the file name"),
+    ("table", "../../etc/passwd", "not the file name"),
+    ("values", [1, 2], "values is a JSON list, not an object"),
+])
+def test_malformed_headline_field_is_named_and_left_out(tmp_path, capsys, field, value, says):
+    out = tmp_path / "results"
+    d = out / "contact"
+    d.mkdir(parents=True)
+    entry = {"label": "contact blip", "table": "blip.md", "better": "lower",
+             "values": {"ssph": 0.5, "disph": 0.1}}
+    entry[field] = value
+    (d / "headline.json").write_text(json.dumps({"contact_blip": entry}))
+    msgs, err = _report_warnings(capsys, out)
+    hit = [m for m in msgs if f"contact_blip.{field}" in m]
+    assert hit and says in hit[0] and str(d / "headline.json") in hit[0], msgs
+    assert says in err                                  # the CLI prints it once
+    md = (out / "report.md").read_text()
+    head, rows = _md_table(md, "method")
+    cells = {r[0]: r[1 + [q for q, _, _ in report.QUESTIONS].index("contact_blip")] for r in rows}
+    if field == "values":                               # the entry is skipped
+        assert set(cells.values()) == {"missing"}
+    else:                                               # only the field is left out
+        assert cells["disph"].strip("*").split("](")[0].lstrip("[") == "0.1"
+        assert ("**" in cells["disph"]) == (field != "better")   # no best without a direction
+        assert ("](" in cells["disph"]) == (field != "table")    # no link without a table
+    assert "## Warnings" in md and says in md
+
+
+def test_malformed_headline_documents_and_values(tmp_path, capsys):
+    out = tmp_path / "results"
+    for name, text in (("noise", "[1, 2]"), ("kh", "{not json"), ("shocks", b"\xff\xfe\0\0"),
+                       ("contact", json.dumps({"contact_blip": 5, "square_error": {
+                           "better": "lower", "values": {"ssph": "0.3", "disph": True, "ve": 0.2}}}))):
+        (out / name).mkdir(parents=True)
+        p = out / name / "headline.json"
+        p.write_bytes(text) if isinstance(text, bytes) else p.write_text(text)
+    msgs, _ = _report_warnings(capsys, out)
+    text = "\n".join(msgs)
+    assert "noise/headline.json: holds a JSON list" in text
+    assert "kh/headline.json: not JSON" in text and "shocks/headline.json: not JSON" in text
+    assert "entry 'contact_blip' is a JSON int, not an object; skipped" in text
+    assert "square_error.values['ssph'] is \"0.3\", not a finite number" in text
+    assert "square_error.values['disph'] is true" in text
+    head, rows = _md_table((out / "report.md").read_text(), "method")
+    k = 1 + [q for q, _, _ in report.QUESTIONS].index("square_error")
+    cells = {r[0]: r[k] for r in rows}
+    assert cells["ve"] == "**0.2**" and cells["ssph"] == cells["disph"] == "missing"
+
+
+@pytest.mark.parametrize("doc,says", [
+    ({"seconds": 60.0, "studies": 3, "cpus": 2}, "field 'studies' is 3, not a list"),
+    ({"seconds": "long", "studies": ["a"]}, "field 'seconds' is \"long\", not a number"),
+    ({"seconds": 60.0, "cpus": 0}, "field 'cpus' is 0, not a positive integer"),
+    ({"seconds": 60.0, "quick": "yes"}, "field 'quick' is \"yes\", not true or false"),
+    (7, "holds a JSON int, not an object"),
+])
+def test_malformed_study_all_is_named_and_left_out(tmp_path, capsys, doc, says):
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "study_all.json").write_text(json.dumps(doc))
+    readme = _readme_copy(tmp_path)
+    msgs, _ = _report_warnings(capsys, out, readme)
+    assert any(says in m and "study_all.json" in m for m in msgs), msgs
+    last = (out / "report.md").read_text().strip().splitlines()[-1]
+    if isinstance(doc, dict) and isinstance(doc.get("seconds"), float):
+        assert last.startswith("study all took 1.0 min (quick sizes, ")   # the rest is used
+    else:
+        assert last.startswith("study all: no record")
+
+
+@pytest.mark.parametrize("problem", ["missing column", "non-numeric", "binary", "not utf-8",
+                                     "extra cells"])
+def test_malformed_csv_keeps_the_readme_section(tmp_path, capsys, problem):
+    """A README section whose CSV is malformed keeps its current text, with one warning naming
+    the file, the column and the row; the other sections are rebuilt."""
+    readme = _readme_copy(tmp_path)
+    before = _sections(readme.read_text())
+    out = tmp_path / "results"
+    _results_from_readme(out)
+    bad = out / "consistency" / "orders.csv"
+    good = bad.read_text().splitlines()
+    if problem == "missing column":
+        bad.write_text("\n".join(",".join(c for c in line.split(",")[:-1]) for line in good))
+        says = "no column 'ratio_finest'"
+    elif problem == "non-numeric":
+        bad.write_text("\n".join([good[0], good[1].rsplit(",", 1)[0] + ",abc"] + good[2:]))
+        says = "line 2: column 'ratio_finest' holds 'abc', not a number"
+    elif problem == "binary":
+        bad.write_bytes(b"\x89PNG\r\n\x1a\n\0\0\0")
+        says = "a binary file, not a CSV table"
+    elif problem == "not utf-8":
+        bad.write_bytes(good[0].encode() + b"\n\xe9t\xe9,x\n")
+        says = "not UTF-8 text"
+    else:
+        bad.write_text("\n".join([good[0], good[1] + ",1,2"] + good[2:]))
+        says = "line 2: 9 cells for 7 columns"
+    # the rebuilt sections differ from the README's so that "kept" is visible
+    sq = out / "contact" / "square.csv"
+    sq.write_text(sq.read_text().replace(",0.5\n", ",0.25\n"))
+    msgs, err = _report_warnings(capsys, out, readme)
+    hit = [m for m in msgs if "Consistent?" in m]
+    assert hit and says in hit[0] and str(bad) in hit[0], msgs
+    assert "its current text is kept" in hit[0]
+    after = _sections(readme.read_text())
+    assert after["Consistent?"] == before["Consistent?"]
+    for key in README_KEYS:
+        if key != "Consistent?":
+            assert after[key] == before[key], key
+
+
+def test_broken_study_hooks_fall_back(tmp_path, capsys):
+    d = tmp_path / "studies"
+    d.mkdir()
+    (d / "alpha.py").write_text(ALPHA + '''
+def report_section(out):
+    raise RuntimeError("hook bug")
+def _boom(root):
+    raise KeyError("x")
+README_SECTIONS = (("Alpha?", _boom), ("Beta?", lambda root: 5))
+''')
+    (d / "broken.py").write_text("def cases(:\n")
+    out = tmp_path / "results"
+    run = study.run_study("alpha", workers=1, out=out, directory=d, progress=False)
+    assert run.ok
+    (out / "broken").mkdir()
+    (out / "broken" / "t.md").write_text("| a |\n|---|\n| 1 |\n")
+    readme = tmp_path / "R.md"
+    readme.write_text(f"x\n{report.BEGIN}\n**Alpha?** old alpha\n{report.END}\n")
+    msgs, _ = _report_warnings(capsys, out, readme, d)
+    text = "\n".join(msgs)
+    assert "study alpha: report_section raised RuntimeError: hook bug" in text
+    assert "README section 'Alpha?' of study alpha: KeyError" in text
+    assert "README section 'Beta?' of study alpha: TypeError: returned a int" in text
+    assert "study broken" in text and "does not import (SyntaxError" in text
+    md = (out / "report.md").read_text()
+    assert "### alpha/orders" in md and "![alpha/line.png](alpha/line.png)" in md  # default
+    assert "### broken/t" in md
+    assert "**Alpha?** old alpha" in readme.read_text()
+
+
+def test_study_sections_render_in_html(tmp_path):
+    """A study's own section (report_section): its paragraphs, tables in its order and its
+    figures embedded; an image outside the results folder is not embedded."""
+    d = tmp_path / "studies"
+    d.mkdir()
+    (d / "alpha.py").write_text(ALPHA + '''
+def report_section(out):
+    from meshless.study import report_section as section
+    return section(out, ["Intro with `code` and **bold**.", ("figure", "line.png", "A line."),
+                         ("table", "orders", "The orders."), "![x](../../secret.png)"])
+''')
+    (tmp_path / "secret.png").write_bytes(b"\x89PNG secret")
+    out = tmp_path / "results"
+    study.run_study("alpha", workers=1, out=out, directory=d, progress=False)
+    report.write_report(out, d)
+    md = (out / "report.md").read_text()
+    sec = md.split("## alpha\n", 1)[1]
+    assert sec.index("Intro with") < sec.index("![alpha/line.png]") < sec.index("### alpha/orders")
+    html = (out / "report.html").read_text()
+    assert "<p>Intro with <code>code</code> and <b>bold</b>.</p>" in html
+    png = (out / "alpha" / "line.png").read_bytes()
+    assert base64.b64encode(png).decode() in html
+    assert base64.b64encode(b"\x89PNG secret").decode() not in html
+    assert "not a PNG of the results folder" in html
+    assert "<p>The orders.</p>" in html and "id='alpha-orders'" in html
+    assert "<p class='note'>A line.</p>" in html

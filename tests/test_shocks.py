@@ -132,7 +132,8 @@ def test_sod_order(scheme):
     readme.check(e[-1], "Sod order", scheme, "Sod L1(rho), n = 800")
 
 
-SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm")
+#: the README Sod rows reproduced here (efg's: tests/test_efg_hydro.py)
+SCHEMES = tuple(s for s in readme.table("Sod order") if s != "efg")
 
 
 @pytest.mark.slow
@@ -173,7 +174,10 @@ def test_shocks_study_tables(tmp_path, monkeypatch):
     # a breakdown is a measured result: efg fails Toro test 3 (docs/methods/efg-hydro.md)
     assert {r["scheme"] for r in failed} <= {"efg"}, failed
     # the failure row: efg at SPH's 1D support (8 neighbours, kappa = 4) is refused
-    assert any(r["test"] == "sph_support" and "kappa" in r["failed"] for r in failed), failed
+    assert any(r["test"] == "sph_support" and "kappa" in r["error"] for r in failed), failed
+    for r in failed:            # one encoding of a failed case (meshless.study.failure_record)
+        assert r["status"] in ("failed", "unsupported"), r
+        assert (r["t_fail"] == "") == (r["status"] == "unsupported"), r
     nfail = {t: sum(r["test"] == t and r["problem"] == "strong_shock" for r in failed)
              for t in ("tube", "strong")}
     with open(tmp_path / "shocks" / "l1.csv") as f:

@@ -24,7 +24,7 @@ from meshless.hydro.viscosity import Viscosity
 from meshless.hydro.sph.volume_element import ImplicitVolume, implicit_volume
 
 # the flavours register themselves in SCHEMES when imported (this order is the scheme order)
-from meshless.hydro import sph, efg, mfm  # noqa: E402,F401
+from meshless.hydro import sph, mfm, efg  # noqa: E402,F401
 
 __all__ = ["run", "run_cli", "Result", "SCHEMES", "Scheme", "State", "Simulation", "Viscosity",
            "IdealGas", "implicit_volume", "ImplicitVolume", "DEFAULT_NEIGHBOURS"]
