@@ -19,6 +19,23 @@ A study is a Python file ``studies/NAME.py`` defining
     a relative cost estimate of one case: a pool or a cluster runs the cases in decreasing
     cost (the largest first, so no big case starts last and leaves the other workers idle),
     and the progress bar's ETA weighs finished cases by it. Default :func:`default_cost`.
+``report_section(out: pathlib.Path) -> str`` (optional)
+    the Markdown of the study's section of ``meshless report`` from its result folder (what
+    its tables and figures show, in its order; :func:`report_section` builds one from a list
+    of paragraphs, tables and figures); default ``report_section(out)``: every table, then
+    every figure. The report only gathers these (:mod:`meshless.report`).
+``README_SECTIONS = ((key, build), ...)`` (optional)
+    the study's sections of the README's results block: ``build(root) -> str | None`` makes
+    the section whose bold lead is ``key`` from the results folder ``root`` (it may read other
+    studies' folders), None when its inputs are not there; it reads CSVs with
+    :func:`read_table`, whose :class:`TableError` names the file and the field (the report
+    then keeps the section's current text, with a warning).
+
+**Failures are data.** A case whose run breaks down or is refused returns the record of
+:func:`failure_record` (``status`` "failed" or "unsupported", ``t_fail``, ``error``,
+``particle``, ``quantity``, from the attributes of :class:`meshless.errors.Breakdown`) beside
+its partial measurements, instead of raising; :func:`case_outcome` reads it back (and the
+older encodings of cached cases), :func:`status_text` is its one-line form for a table.
 
 :func:`run_study` hashes each case (sha1 of the canonical JSON of the study name, ``VERSION``
 and the params), skips cases whose ``out/NAME/cases/<hash>.json`` exists and matches the case

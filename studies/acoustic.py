@@ -446,3 +446,21 @@ def _figure_2d(two, fems, rank, out):
         fig.tight_layout()
         fig.savefig(out / "ranking_2d.png", dpi=110)
         plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    pulses = [("figure", f.name, None) for f in sorted(out.glob("pulse_2d_contrast*.png"))]
+    return section(out, [
+        "A Ricker pulse through a contact in pressure equilibrium, viscosity off; p' is the "
+        "pressure minus that of the same particles run without the pulse.",
+        ("table", "amplitudes_1d", "1D: reflected and transmitted amplitudes R, T against the "
+                                   "impedance formula, and the L2 error of p' (with and "
+                                   "without the background subtracted)."),
+        ("figure", "pulse_1d.png", "p'(x) of every scheme with the exact pulse."),
+        ("table", "ranking_2d", "2D: the schemes ranked by the L2 error of p' against the "
+                                "scikit-fem reference."),
+        ("figure", "ranking_2d.png", None), *pulses,
+        ("table", "fem", "The reference runs."),
+        ("table", "cost", None)])

@@ -247,3 +247,17 @@ def report(results, out, quick):
     fig.tight_layout()
     fig.savefig(out / "work_precision.png", dpi=110)
     plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "Wall-clock cost of a step of every scheme against N in 2D (numba compilation "
+        "excluded), efg's phases and its accuracy for the cost.",
+        ("table", "step_time", "Seconds per step and per particle-step."),
+        ("figure", "step_time.png", None),
+        ("table", "efg_breakdown", "Where efg's step goes, per frame."),
+        ("figure", "efg_breakdown.png", None),
+        ("table", "work_precision", "Error against cost."),
+        ("figure", "work_precision.png", None)])

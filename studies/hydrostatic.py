@@ -378,3 +378,19 @@ def _figure_free_surface(fs, out):
     fig.tight_layout()
     fig.savefig(out / "free_surface.png", dpi=100)
     plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "Air on water (density ratio 10 to 1000) and a free surface at rest under gravity: "
+        "the spurious velocities each scheme makes of a state that should stay at rest.",
+        ("table", "air_water", "v_rms/c_s at the end per density ratio, with each case's "
+                               "status."),
+        ("figure", "air_water_vrms.png", "v_rms/c_s against time."),
+        ("figure", "air_water_maps.png", "Speed maps at the end."),
+        ("table", "air_water_all", "Every case: per-layer v_rms/c_s, max over t, settings."),
+        ("table", "free_surface", "The free surface: velocities and surface displacement."),
+        ("figure", "free_surface.png", None),
+        ("table", "cost", None)])

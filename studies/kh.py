@@ -266,3 +266,17 @@ def _figure_maps(results, grids, out):
             fig.colorbar(im, cax=cax, label="rho")
         fig.savefig(out / f"kh_maps_n{n}.png", dpi=90)
         plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    maps = [("figure", f.name, None) for f in sorted(out.glob("kh_maps_n*.png"))]
+    return section(out, [
+        "Kelvin-Helmholtz growth: the mode amplitude M(t) of every scheme against the pyro "
+        "grid reference; a scheme that breaks down keeps its curve to the last sample before "
+        "the failure, and its status says when and where it failed.",
+        ("table", "kh_M", "M at t = 1, 1.5, 2 and its ratio to the grid's, with each case's "
+                          "status."),
+        ("figure", "kh_M.png", "M(t) of every scheme and of the grid."), *maps,
+        ("table", "cost", None)])

@@ -459,3 +459,21 @@ def _figure_shear(shears, out):
         fig.colorbar(sc, cax=fig.add_axes((0.955, 0.25, 0.01, 0.5)), label="Sigma")
     fig.savefig(out / "shear_maps.png", dpi=90)
     plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "Particle noise: the Gresho vortex and the Keplerian shear disc, with the E0 "
+        "error of the kernel-gradient sum.",
+        ("table", "e0", "E0 mean and rms of both problems."),
+        ("table", "gresho", "Gresho: L1 of v_phi (binned and per particle) and E0, with each "
+                            "case's status."),
+        ("table", "gresho_order", "Gresho: the convergence order of L1(v_phi)."),
+        ("figure", "gresho_l1.png", None),
+        ("figure", "gresho_profiles.png", "v_phi(r) at the end."),
+        ("table", "shear", "Shear disc: break-up time, ring errors, E0 by orbit, status."),
+        ("figure", "shear_noise.png", None),
+        ("figure", "shear_maps.png", "Density maps by orbit."),
+        ("table", "cost", None)])

@@ -437,3 +437,28 @@ def headline(strong) -> dict:
     return {"strong_shock_l1": {"label": f"strong-shock L1(rho), Toro 3, n = {STRONG_N}",
                                 "table": "strong.md", "better": "lower",
                                 "values": {s: vals.get(s) for s in SCHEMES}}}
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    figs = [("figure", f.name, None) for f in sorted(out.glob("l1_*.png"))] \
+        + [("figure", f.name, None) for f in sorted(out.glob("profile_*.png"))]
+    return section(out, [
+        "Shock tubes against the exact Riemann solution: L1 errors away from the boundaries, "
+        "fitted orders with h = 1/n, the strong shock (Toro test 3) per neighbour number, a "
+        "sound wave's convergence and the Noh implosion.",
+        ("table", "orders", "Order of L1 against h per scheme, problem, quantity and "
+                            "configuration."),
+        ("table", "l1", "L1 errors at the engine's default configuration."), *figs,
+        ("table", "strong", "Toro test 3 at n = 400: the scheme's density maximum and the "
+                            "mass sum's, against 1.5x the exact 6 (a spike)."),
+        ("table", "alpha", "ydisph's y = p^alpha scan."),
+        ("table", "soundwave_orders", "Sound wave: the order of L1(v)/A."),
+        ("table", "soundwave", None),
+        ("table", "noh", "Noh implosion: L1, post-shock density against the exact one, the "
+                         "wall-heating density at the centre."),
+        ("table", "failed", "Cases a scheme broke down on (time, particle, quantity) or "
+                            "refused."),
+        ("table", "l1_configs", "L1 at every configuration."),
+        ("table", "cost", None)])
