@@ -10,7 +10,13 @@
     meshless study consistency --scheduler local:2      # on a dask LocalCluster (extra 'dist')
     meshless report [--readme]                 # results/report.md + report.html (+ README block)
     meshless run sod --scheme disph --n 700 --t-end 0.2 --out runs/sod [--format h5]
+    meshless run sod --scheme ydisph --n 400 --set alpha=0.3 --set cfl=0.2
     meshless plot runs/sod/final.npz --reference --out sod.png
+
+The ``--scheme`` choices and the problem list of ``meshless run`` come from the registries
+(``meshless.hydro.SCHEMES``, ``meshless.problems.names()``), so a scheme registered before
+:func:`main` is called runs by name; ``--set KEY=VALUE`` passes a scheme parameter (the
+scheme's ``defaults``) or an engine parameter (:data:`ENGINE_SET`) of ``hydro.run``.
 
 Exit status: 0 on success, 1 when a study case (or a study's report) failed, 2 for usage errors
 (including an ``--out`` folder that cannot be written, reported in one line before anything runs).
@@ -18,11 +24,18 @@ Exit status: 0 on success, 1 when a study case (or a study's report) failed, 2 f
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 import traceback
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "parse_set", "ENGINE_SET"]
+
+#: the engine keywords of ``hydro.run`` that ``meshless run --set KEY=VALUE`` passes, with the
+#: kind of value each takes (the other keys are the scheme's parameters)
+ENGINE_SET = {"cfl": "number", "skin": "number", "dt": "number", "step_budget": "number or none",
+              "max_steps": "integer", "h_from": "'number' or 'mass'",
+              "av": "false, or an object such as {\"switch\": \"mm97\", \"balsara\": true}"}
 
 
 def _version():
@@ -51,8 +64,124 @@ def _float_list(s):
     return vals
 
 
-def build_parser():
-    """The argparse parser of ``meshless`` (subcommands ``study``, ``report``, ``run``, ``plot``)."""
+def _registries():
+    """``(scheme names, problem names, kernel names)`` from ``meshless.hydro.SCHEMES``,
+    ``meshless.problems.names()`` and ``meshless.kernels.NAMES``, or Nones when the hydro
+    package cannot be imported (``meshless run`` then says so)."""
+    try:
+        from meshless import problems
+        from meshless.hydro import SCHEMES
+        from meshless.kernels import NAMES
+        return list(SCHEMES), list(problems.names()), list(NAMES)
+    except (ImportError, AttributeError):
+        return None, None, None
+
+
+def _set_item(s):
+    if "=" not in s or not s.split("=", 1)[0].strip():
+        raise argparse.ArgumentTypeError(f"{s!r} is not KEY=VALUE, e.g. --set alpha=0.3")
+    key, value = s.split("=", 1)
+    return key.strip(), value.strip()
+
+
+def _value(text):
+    """A ``--set`` value: JSON (numbers, true/false/null, "strings", objects, lists), the
+    Python words True/False/None, else the text itself as a string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return {"True": True, "False": False, "None": None, "none": None}.get(text, text)
+
+
+def _kind_ok(value, default):
+    """Whether a ``--set`` value has the kind of the parameter's default."""
+    if default is None:
+        return True
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, int):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(default, float):
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, type(default))
+
+
+def _kind_name(default):
+    if isinstance(default, bool):
+        return "true or false"
+    if isinstance(default, int):
+        return "an integer"
+    if isinstance(default, float):
+        return "a number"
+    if isinstance(default, str):
+        return "a string"
+    return f"a {type(default).__name__}"
+
+
+def parse_set(items, scheme):
+    """``(scheme_params, engine_params)`` from ``--set KEY=VALUE`` pairs for ``scheme``.
+
+    A key is one of the scheme's parameters (its ``defaults``; the value must be of the kind
+    of the default: a number, an integer, a string, true/false) or one of :data:`ENGINE_SET`
+    (passed to ``hydro.run``); the scheme is then built with its parameters, so a value it
+    refuses is an error here, before the problem is built.
+
+    Raises
+    ------
+    ValueError
+        An unknown scheme, an unknown key (the message lists the valid ones), a key given
+        twice, or a value of the wrong kind (the message names the key, the value and the
+        kind expected).
+
+    Examples
+    --------
+    >>> parse_set([("alpha", "0.3"), ("cfl", "0.2")], "ydisph")
+    ({'alpha': 0.3}, {'cfl': 0.2})
+    >>> parse_set([("alpha", "0.3")], "ssph")
+    Traceback (most recent call last):
+    ...
+    ValueError: --set alpha=0.3: scheme 'ssph' has no parameter 'alpha' (its parameters: none; engine parameters: av, cfl, dt, h_from, max_steps, skin, step_budget)
+    """
+    from meshless.hydro import SCHEMES, make
+    if scheme not in SCHEMES:
+        raise ValueError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+    defaults = dict(SCHEMES[scheme].defaults)
+    sp, ep = {}, {}
+    for key, text in items:
+        if key in sp or key in ep:
+            raise ValueError(f"--set {key}=...: {key!r} is given twice")
+        value = _value(text)
+        if key in defaults:
+            if not _kind_ok(value, defaults[key]):
+                raise ValueError(f"--set {key}={text}: {scheme}'s {key!r} takes "
+                                 f"{_kind_name(defaults[key])} (default "
+                                 f"{json.dumps(defaults[key])}), not {json.dumps(value)}")
+            sp[key] = value
+        elif key in ENGINE_SET:
+            ok = {"cfl": _kind_ok(value, 0.0), "skin": _kind_ok(value, 0.0),
+                  "dt": _kind_ok(value, 0.0),
+                  "step_budget": value is None or _kind_ok(value, 0.0),
+                  "max_steps": _kind_ok(value, 0), "h_from": value in ("number", "mass"),
+                  "av": value is False or isinstance(value, dict)}[key]
+            if not ok:
+                raise ValueError(f"--set {key}={text}: the engine's {key!r} takes "
+                                 f"{ENGINE_SET[key]}, not {json.dumps(value)}")
+            ep[key] = value
+        else:
+            raise ValueError(f"--set {key}={text}: scheme {scheme!r} has no parameter {key!r} "
+                             f"(its parameters: {', '.join(sorted(defaults)) or 'none'}; "
+                             f"engine parameters: {', '.join(sorted(ENGINE_SET))})")
+    make(scheme, **sp)      # the scheme's own checks of its values, before anything runs
+    return sp, ep
+
+
+def build_parser(registries=True):
+    """The argparse parser of ``meshless`` (subcommands ``study``, ``report``, ``run``, ``plot``).
+
+    ``registries``: read the scheme and problem names of ``meshless run``'s help and choices
+    from ``meshless.hydro.SCHEMES`` and ``meshless.problems.names()`` (importing the hydro
+    engine, a few seconds); False for the other subcommands (the help then points at them)."""
+    scheme_names, problem_names, kernel_names = _registries() if registries else (None,) * 3
     p = argparse.ArgumentParser(
         prog="meshless",
         description="Particle methods for fluid dynamics side by side: run studies "
@@ -107,15 +236,26 @@ def build_parser():
     r = sub.add_parser("run", help="run one problem with one scheme (meshless.hydro)",
                        description="Run one hydrodynamics problem and write the final state "
                                    "(and snapshots) as .npz files.")
-    r.add_argument("problem", metavar="PROBLEM", help="problem name, e.g. sod, contact, square")
-    r.add_argument("--scheme", required=True, metavar="NAME",
-                   help="scheme name, e.g. ssph, ssph-ac, disph, ydisph, ve")
+    r.add_argument("problem", metavar="PROBLEM", choices=problem_names,
+                   help="problem name: " + (", ".join(problem_names) if problem_names else
+                                            "see meshless.problems.names()"))
+    r.add_argument("--scheme", required=True, metavar="NAME", choices=scheme_names,
+                   help="scheme name (meshless.hydro.SCHEMES): "
+                        + (", ".join(scheme_names) if scheme_names else
+                           "see meshless.hydro.SCHEMES"))
+    r.add_argument("--set", dest="set", action="append", type=_set_item, default=[],
+                   metavar="KEY=VALUE",
+                   help="a scheme parameter (e.g. --set alpha=0.3 for ydisph; the scheme's "
+                        "'defaults') or an engine parameter of hydro.run ("
+                        + ", ".join(sorted(ENGINE_SET)) + "); repeat for several; values are "
+                        "JSON (0.3, true, \"text\", {\"switch\": \"mm97\"}) or plain text")
     r.add_argument("--n", type=_positive_int, required=True, metavar="N",
                    help="resolution (particles, or particles per unit length; see the problem)")
     r.add_argument("--dim", type=int, choices=(1, 2, 3), default=None, metavar="D",
                    help="dimension 1, 2 or 3 (default: the problem's)")
-    r.add_argument("--kernel", default=None, metavar="K",
-                   help="cubic, quintic, wendland_c2, wendland_c4 or wendland_c6")
+    r.add_argument("--kernel", default=None, metavar="K", choices=kernel_names,
+                   help="kernel (default the scheme's, else cubic): "
+                        + (", ".join(kernel_names) if kernel_names else "see meshless.kernels"))
     r.add_argument("--neighbours", type=float, default=None, metavar="NN",
                    help="target neighbour number")
     r.add_argument("--t-end", type=float, default=None, metavar="T",
@@ -134,8 +274,8 @@ def build_parser():
                    help="no progress on stderr (a bar on a terminal, a line per tenth of the "
                         "run otherwise)")
     r.add_argument("--engine", choices=("auto", "compiled", "python"), default="auto",
-                   help="who advances the step: the compiled step loop where it applies "
-                        "(auto, default; ssph, ssph-ac, disph), always Python, or compiled "
+                   help="who advances the step: the compiled driver where the scheme "
+                        "supports it (auto, default), always the Python step, or compiled "
                         "(an error where it does not apply); the trajectory is the same")
 
     pl = sub.add_parser("plot", help="draw a snapshot of 'meshless run' to PNG",
@@ -313,13 +453,22 @@ def _cmd_run(args):
         print(f"meshless run: meshless.hydro.run_cli is not available ({exc}); the hydro "
               "module is missing or incomplete in this installation", file=sys.stderr)
         return 2
+    args.scheme_params, args.engine_params = {}, {}
+    if args.set:
+        try:
+            args.scheme_params, args.engine_params = parse_set(args.set, args.scheme)
+        except (ValueError, TypeError) as exc:
+            print(f"meshless run: error: {exc}", file=sys.stderr)
+            return 2
     rc = run_cli(args)
     return int(rc or 0)
 
 
 def main(argv=None):
     """Entry point of the ``meshless`` console script; returns the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(registries=command == "run")
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, usage errors

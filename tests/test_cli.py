@@ -2,6 +2,8 @@
 import subprocess
 import sys
 
+import pytest
+
 import meshless
 from meshless import cli
 
@@ -110,3 +112,94 @@ def test_new_subcommands_and_options_in_help(capsys):
 def test_status_of_an_unknown_study_is_a_usage_error(tmp_path, capsys):
     assert cli.main(["study", "nope", "--status", "--studies-dir", str(tmp_path)]) == 2
     assert "no study named 'nope'" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ words that match the code
+
+def test_run_help_lists_the_registries(capsys):
+    """``meshless run --help`` lists every scheme of hydro.SCHEMES (in its order), every
+    problem of problems.names() and every kernel; unknown ones are usage errors naming them."""
+    from meshless import hydro, kernels, problems
+    assert cli.main(["run", "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "scheme name (meshless.hydro.SCHEMES): " + ", ".join(hydro.SCHEMES) in out
+    assert "problem name: " + ", ".join(problems.names()) in out
+    assert ", ".join(kernels.NAMES) in out
+    for argv, says in ((["run", "sod", "--scheme", "nope", "--n", "8"], "invalid choice: 'nope'"),
+                       (["run", "nope", "--scheme", "ssph", "--n", "8"], "invalid choice: 'nope'"),
+                       (["run", "sod", "--scheme", "ssph", "--n", "8", "--kernel", "gauss"],
+                        "invalid choice: 'gauss'")):
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert says in err and "Traceback" not in err
+
+
+def test_a_registered_scheme_is_in_the_help_and_runs_by_name(monkeypatch, capsys):
+    from meshless import hydro
+    from meshless.hydro.sph.schemes import SSPH
+
+    class Mine(SSPH):
+        name = "mine-test"
+        defaults = {"knob": 1.5}
+
+    monkeypatch.setitem(hydro.SCHEMES, "mine-test", Mine)
+    assert cli.main(["run", "--help"]) == 0
+    assert "mfm, efg, mine-test" in " ".join(capsys.readouterr().out.split())
+    seen = {}
+    monkeypatch.setattr(hydro, "run_cli", lambda args: seen.setdefault("a", args) and 0)
+    assert cli.main(["run", "sod", "--scheme", "mine-test", "--n", "8", "--set", "knob=2"]) == 0
+    assert seen["a"].scheme_params == {"knob": 2} and seen["a"].engine_params == {}
+
+
+@pytest.mark.parametrize("items,scheme,want", [
+    ([("alpha", "0.3"), ("max_iter", "50")], "ydisph", ({"alpha": 0.3, "max_iter": 50}, {})),
+    ([("cfl", "0.2"), ("av", "false"), ("h_from", "mass")], "ssph",
+     ({}, {"cfl": 0.2, "av": False, "h_from": "mass"})),
+    ([("av", '{"switch": "mm97", "balsara": true}'), ("step_budget", "none")], "disph",
+     ({}, {"av": {"switch": "mm97", "balsara": True}, "step_budget": None})),
+    ([("z", "pV"), ("alpha_y", "2")], "spsph", ({"z": "pV", "alpha_y": 2}, {})),
+    ([("riemann", "exact"), ("limiter", "false")], "mfm",
+     ({"riemann": "exact", "limiter": False}, {})),
+])
+def test_parse_set_passes_scheme_and_engine_parameters(items, scheme, want):
+    assert cli.parse_set(items, scheme) == want
+
+
+@pytest.mark.parametrize("items,scheme,says", [
+    ([("alpha", "0.3")], "ssph", "scheme 'ssph' has no parameter 'alpha' (its parameters: none; "
+                                 "engine parameters: av, cfl"),
+    ([("alpah", "0.3")], "ydisph", "no parameter 'alpah' (its parameters: alpha, max_iter, relax, "
+                                   "tol;"),
+    ([("alpha", "abc")], "ydisph", "ydisph's 'alpha' takes a number (default 0.5), not \"abc\""),
+    ([("max_iter", "2.5")], "ydisph", "'max_iter' takes an integer (default 500), not 2.5"),
+    ([("limiter", "1")], "mfm", "'limiter' takes true or false (default true), not 1"),
+    ([("cfl", "fast")], "ssph", "the engine's 'cfl' takes number, not \"fast\""),
+    ([("h_from", "volume")], "ssph", "'h_from' takes 'number' or 'mass', not \"volume\""),
+    ([("av", "1")], "ssph", "'av' takes false, or an object"),
+    ([("cfl", "0.2"), ("cfl", "0.3")], "ssph", "'cfl' is given twice"),
+    ([("z", "bogus")], "spsph", "spsph z='bogus': choose 'volume'"),       # the scheme's check
+])
+def test_parse_set_errors_name_the_key_and_the_value(items, scheme, says):
+    with pytest.raises(ValueError) as info:
+        cli.parse_set(items, scheme)
+    assert says in str(info.value)
+
+
+def test_run_set_reaches_the_run(tmp_path, capsys):
+    """``meshless run --set`` passes a scheme parameter and an engine one into the run (the
+    snapshot's meta records both); a bad key is exit 2 with one line, before anything runs."""
+    from meshless import io
+    out = tmp_path / "run"
+    assert cli.main(["run", "sod", "--scheme", "ssph-ac", "--n", "40", "--t-end", "0.002",
+                     "--set", "alpha_u=0.5", "--set", "cfl=0.2", "--out", str(out),
+                     "--quiet"]) == 0
+    meta = io.load_snapshot(out / "final.npz")[1]
+    assert meta["scheme"]["alpha_u"] == 0.5 and meta["cfl"] == 0.2
+    capsys.readouterr()
+    assert cli.main(["run", "sod", "--scheme", "ssph-ac", "--n", "40", "--set", "alpha=1",
+                     "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no parameter 'alpha' (its parameters: alpha_u" in err
+    assert not (tmp_path / "x").exists()
+    assert cli.main(["run", "sod", "--scheme", "ssph", "--n", "40", "--set", "cfl"]) == 2
+    assert "'cfl' is not KEY=VALUE" in capsys.readouterr().err

@@ -487,7 +487,8 @@ def run_cli(args) -> int:
                   neighbours=args.neighbours, t_end=args.t_end, snapshots=args.snapshots or (),
                   checkpoint=ckpt, checkpoint_every=args.checkpoint_every, restart=args.restart,
                   progress=not getattr(args, "quiet", False),
-                  engine=getattr(args, "engine", None) or "auto")
+                  engine=getattr(args, "engine", None) or "auto",
+                  **getattr(args, "engine_params", {}), **getattr(args, "scheme_params", {}))
     except (ValueError, OSError) as exc:
         print(f"meshless run: error: {exc}", file=sys.stderr)
         return 1
