@@ -112,11 +112,11 @@ def value_at(r, t):
 def grid_curves():
     """{resolution: reference dict} of the shipped / cached pyro references (missing ones left
     out; docs/problems-2d.md says how to make them)."""
-    from meshless.reference import grid
+    from meshless.problems import kh as kh_problem
     out = {}
     for n in (GRID_N, GRID_ALSO):
         try:
-            out[n] = grid.kh_reference(n, compute=False)
+            out[n] = kh_problem.grid_reference(n, compute=False)
         except ValueError:
             pass
     return out
@@ -182,7 +182,7 @@ def report(results, out, quick):
     if not grids:
         (out / "GRID_MISSING.txt").write_text(
             "No pyro KH reference found: install the extra (pip install -e \".[grid]\") and run "
-            "python -m meshless.reference.grid --resolution 128 192\n")
+            "python -m meshless.problems.kh --resolution 128 192\n")
     _figure_curves(results, grids, out)
     _figure_maps(results, grids, out)
 

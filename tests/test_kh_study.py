@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from meshless import study
-from meshless.reference import grid
+from meshless.problems import kh as kh_problem
 
 
 @functools.lru_cache(maxsize=None)
@@ -34,7 +34,7 @@ def kh_case(scheme, n=48, t_end=1.0):
 
 
 def grid_M(t):
-    ref = grid.kh_reference(_study().GRID_N, compute=False)
+    ref = kh_problem.grid_reference(_study().GRID_N, compute=False)
     return float(np.interp(t, ref["t"], ref["M"]))
 
 

@@ -5,11 +5,11 @@ Layers, lowest first (ARCHITECTURE: engine primitives < flavours < run < studies
 
 0. ground: geometry, kernels, progress, metrics, timestepping, io, errors
 1. point-set tools: neighbors, particles, estimators, mls
-2. references: reference.riemann, reference.fem, reference.acoustic
+2. references: reference.riemann, reference.fem, reference.acoustic, reference.grid (the pyro
+   adapter: the problem passes its initial profile and metric)
 3. engine primitives: hydro.state, eos, viscosity, pairkernels, pairlist, scheme
 4. families: hydro.sph, hydro.mfm, hydro.efg, problems, galerkin (none imports another)
-5. the engine and adapters: hydro.steploop, integrate, checkpoint, run, hydro (the package),
-   reference.grid (the pyro adapter of the KH problem)
+5. the engine: hydro.steploop, integrate, checkpoint, run, hydro (the package)
 6. front ends: study, report, plot, testing, cli
 
 Imports inside functions count: a lazy import is still a dependency.  The check reads the
@@ -31,13 +31,13 @@ LAYERS = {
     "meshless.neighbors": 1, "meshless.particles": 1, "meshless.estimators": 1,
     "meshless.mls": 1,
     "meshless.reference": 2, "meshless.reference.riemann": 2, "meshless.reference.fem": 2,
-    "meshless.reference.acoustic": 2,
+    "meshless.reference.acoustic": 2, "meshless.reference.grid": 2,
     "meshless.hydro.state": 3, "meshless.hydro.eos": 3, "meshless.hydro.viscosity": 3,
     "meshless.hydro.pairkernels": 3, "meshless.hydro.pairlist": 3, "meshless.hydro.scheme": 3,
     "meshless.hydro.sph": 4, "meshless.hydro.mfm": 4, "meshless.hydro.efg": 4,
     "meshless.problems": 4, "meshless.galerkin": 4,
     "meshless.hydro": 5, "meshless.hydro.steploop": 5, "meshless.hydro.integrate": 5,
-    "meshless.hydro.checkpoint": 5, "meshless.hydro.run": 5, "meshless.reference.grid": 5,
+    "meshless.hydro.checkpoint": 5, "meshless.hydro.run": 5,
     "meshless.study": 6, "meshless.report": 6, "meshless.plot": 6, "meshless.testing": 6,
     "meshless.cli": 6, "meshless.__main__": 6,
 }

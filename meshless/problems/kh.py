@@ -246,7 +246,7 @@ def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=N
     -------
     meshless.problems.Problem
         ``metrics`` holds ``mode`` (-> ``M``); no exact reference (``reference`` is None); the
-        grid reference is :func:`meshless.reference.grid.kh_reference`.
+        grid reference is :func:`grid_reference` (pyro, :mod:`meshless.reference.grid`).
     """
     if dim == 1:
         dim = 2
@@ -290,7 +290,93 @@ def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=N
     u = p0 / ((gamma - 1.0) * rho)
     params = dict(n=n, dim=dim, variant=variant, p0=p0, gamma=gamma, amp=amp,
                   n_particles=int(len(x)), mass=float(m), layers=int(layers) if dim == 3 else None,
-                  grid_reference="meshless.reference.grid.kh_reference", **extra, **info)
+                  grid_reference="meshless.problems.kh.grid_reference", **extra, **info)
     return Problem(name="kh", dim=dim, box=box, x=x, v=v, m=np.full(len(x), m), u=u, gamma=gamma,
                    t_end=2.0 if t_end is None else float(t_end), reference=None, params=params,
                    rho=rho, metrics={"mode": mode_metric}, description=desc)
+
+
+# ------------------------------------------------------------------ the grid reference (pyro)
+
+#: resolutions of the pyro reference that ship with the package (meshless/reference/data)
+GRID_SHIPPED = (128, 192)
+#: the pair whose M(t) agree within 2% up to t = 1.5 (measured: 1.83% at t = 1.27)
+GRID_CONVERGED_PAIR = (128, 192)
+#: times of the stored density maps, and the end of the stored curve
+GRID_MAP_TIMES = (1.0, 1.5, 2.0)
+GRID_T_END = 2.0
+#: the file stem of the cached references (``kh_mcnally_compressible_n128.npz``)
+GRID_NAME = "kh_mcnally"
+
+
+def mcnally_state(x, y, **params):
+    """The McNally et al. (2012) initial state at points: ``(rho, v_x, v_y, p)`` (module
+    docstring; v_y = amp sin(4 pi x), p = p0 uniform), the point profile the pyro adapter
+    averages over its cells (:func:`meshless.reference.grid.cell_averages`).
+
+    ``params``: any of :data:`MCNALLY` (rho1, rho2, u1, u2, L, p0, amp)."""
+    q = {**MCNALLY, **params}
+    rho, vx = mcnally_profile(y, q["rho1"], q["rho2"], q["u1"], q["u2"], q["L"])
+    return rho, vx, q["amp"] * np.sin(4.0 * np.pi * x), np.full(np.shape(y), q["p0"], float)
+
+
+def run_grid(resolution, solver=None, t_end=GRID_T_END, map_times=GRID_MAP_TIMES, threads=1,
+             cfl=None, options=None, progress=False):
+    """One pyro run of the McNally KH test (:func:`meshless.reference.grid.run_pyro` with
+    :func:`mcnally_state`, gamma = 5/3 and the mode amplitude :func:`mode_amplitude` of the
+    cells, V_i = the cell area)."""
+    from meshless.reference import grid
+    return grid.run_pyro(resolution, mcnally_state, mode_amplitude, MCNALLY["gamma"], t_end,
+                         map_times=map_times, solver=solver or grid.DEFAULT_SOLVER,
+                         threads=threads, cfl=cfl, options=options, progress=progress,
+                         label="mcnally_kh")
+
+
+def grid_reference(resolution=256, t_out=None, solver=None, compute=True):
+    """The pyro reference of the McNally KH test at ``resolution`` cells per side: M(t) on a
+    0.01 grid and density maps at :data:`GRID_MAP_TIMES` (shipped at :data:`GRID_SHIPPED`,
+    else cached, else computed with pyro when ``compute``; see
+    :func:`meshless.reference.grid.reference` for the returned dict and the errors)."""
+    from meshless.reference import grid
+    return grid.reference(GRID_NAME, resolution,
+                          run=lambda n, s: run_grid(n, solver=s), t_out=t_out,
+                          solver=solver or grid.DEFAULT_SOLVER, compute=compute,
+                          shipped=GRID_SHIPPED)
+
+
+def grid_convergence(resolutions=GRID_CONVERGED_PAIR, t_max=1.5, solver=None, compute=False):
+    """max_{t <= t_max} |M_a - M_b| / M_b between the grid references at two resolutions
+    (:func:`meshless.reference.grid.convergence`; b the finer)."""
+    from meshless.reference import grid
+    a, b = sorted(int(r) for r in resolutions)
+    return grid.convergence(grid_reference(a, solver=solver, compute=compute),
+                            grid_reference(b, solver=solver, compute=compute), t_max)
+
+
+def main(argv=None):
+    """``python -m meshless.problems.kh --resolution 128 192 [--ship]``: run pyro on the
+    McNally test and store the references (``--ship``: into the package data folder, else the
+    user cache). Single-threaded, 128: 622 steps, 192: 1250 steps, 251 CPU s."""
+    import argparse
+
+    from meshless.reference import grid
+    ap = argparse.ArgumentParser(description="Regenerate the pyro references of the McNally KH "
+                                             "test (meshless.reference.grid).")
+    ap.add_argument("--resolution", type=int, nargs="+", default=list(GRID_SHIPPED))
+    ap.add_argument("--solver", default=grid.DEFAULT_SOLVER)
+    ap.add_argument("--ship", action="store_true",
+                    help="write into the package data folder (else the user cache)")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    folder = grid.data_dir() if args.ship else grid.cache_dir()
+    for n in args.resolution:
+        res = run_grid(n, solver=args.solver, threads=args.threads, progress=True)
+        path = grid.save(folder / grid.file_name(GRID_NAME, n, args.solver), res)
+        print(f"n={n}: {res['steps']} steps, {res['cpu_s']:.0f} CPU s, M(1) = "
+              f"{np.interp(1.0, res['t'], res['M']):.5f}, M(1.5) = "
+              f"{np.interp(1.5, res['t'], res['M']):.5f} -> {path}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -5,8 +5,10 @@
 * :mod:`meshless.reference.fem` -- scikit-fem P1/P2 references for the Galerkin problems.
 * :mod:`meshless.reference.acoustic` -- scikit-fem P2 / Newmark solution of the linear acoustic
   equations with piecewise density (the acoustic-contact problem).
-* :mod:`meshless.reference.grid` -- the grid hydro code pyro (optional extra ``grid``) on the
-  McNally Kelvin-Helmholtz problem; results for two resolutions ship with the package.
+* :mod:`meshless.reference.grid` -- the grid hydro code pyro (optional extra ``grid``) on a 2D
+  initial profile and metric the caller passes (the McNally Kelvin-Helmholtz problem,
+  :func:`meshless.problems.kh.grid_reference`: results for two resolutions ship with the
+  package).
 """
 from . import riemann
 
