@@ -1,9 +1,11 @@
 """meshless: particle methods for fluid dynamics, measured side by side.
 
-Submodules are imported lazily so ``import meshless`` stays cheap::
+Submodules are imported lazily so ``import meshless`` stays cheap:
 
-    import meshless
-    k = meshless.kernels.get("cubic", 2)
+>>> import meshless
+>>> k = meshless.kernels.get("cubic", 2)
+>>> float(k.w(0.0, 1.0)) > 0          # the kernel's value at r = 0 for H = 1
+True
 """
 import importlib
 

@@ -1,12 +1,16 @@
-"""Shock tubes: L1 error vs resolution for every (Z, y) SPH scheme, with the exact solution.
+"""Shock tubes: L1 error vs resolution for every registered scheme, with the exact solution.
 
-Sod (1978) and Toro (2009) test 3 in 1D (the full mode adds the 2D Sod tube) for ``ssph``,
-``ssph-ac``, ``disph``, ``ydisph`` and ``ve``; the L1 errors of rho, v and p against the exact
+Sod (1978) and Toro (2009) test 3 in 1D (the full mode adds the 2D Sod tube) for every scheme
+of ``meshless.hydro.SCHEMES`` (in that order); the L1 errors of rho, v and p against the exact
 Riemann solution (``meshless.reference.riemann``) over the particles away from the boundaries
 (``docs/problems.md``), fitted orders with h = 1/n, and profile figures with the exact solution
-drawn. Tables: ``l1.csv`` (scheme, problem, n, quantity, l1) and ``orders.csv`` (scheme,
-problem, quantity, order). Shock-capturing SPH is at best first order at discontinuities
-(REFERENCES.md): the orders measure how close each scheme comes.
+drawn; also the strong-shock table (Toro 3 at n = 400 per neighbour number, ydisph's alpha
+scan), a sound wave's convergence and the Noh implosion. Tables: ``l1.csv`` (scheme, problem,
+n, quantity, l1), ``orders.csv`` (scheme, problem, quantity, order, config, n_min, n_max),
+``strong.csv``, ``alpha.csv``, ``soundwave*.csv``, ``noh.csv`` and ``failed.csv`` (the cases a
+scheme broke down on or refused: status, t_fail, particle, quantity, error). Shock-capturing
+SPH is at best first order at discontinuities (REFERENCES.md): the orders measure how close
+each scheme comes.
 """
 from __future__ import annotations
 

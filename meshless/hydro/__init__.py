@@ -1,19 +1,23 @@
-"""Particle hydrodynamics: the (Z, y) SPH family on one engine (SWIFT-style schemes + hooks).
+"""Particle hydrodynamics: one engine, three method families (SWIFT-style schemes and hooks).
 
-::
+>>> from meshless import hydro, problems
+>>> list(hydro.SCHEMES)                   # the one scheme order (registration order)
+['ssph', 'ssph-ac', 'disph', 'ydisph', 've', 'spsph', 'mfm', 'efg']
+>>> res = hydro.run(problems.get("sod", n=50), scheme="disph", t_end=0.01, progress=False)
+>>> res.state.rho.shape == (res.state.n,), res.steps > 0, res.t
+(True, True, 0.01)
 
-    from meshless import hydro, problems
-    res = hydro.run(problems.get("sod", n=700), scheme="disph")
-    res.state.rho, res.steps, res.log["energy"]
-
-Modules: :mod:`~meshless.hydro.state` (particle state), :mod:`~meshless.hydro.eos` (ideal gas),
-:mod:`~meshless.hydro.sph.volume_element` (the one force / energy kernel, grad-h, K V = 1 solve),
-:mod:`~meshless.hydro.sph.schemes` (ssph, ssph-ac, disph, ydisph, ve, spsph),
-:mod:`~meshless.hydro.scheme` (the scheme protocol and registry), :mod:`~meshless.hydro.mfm`,
-:mod:`~meshless.hydro.efg` (the other two families),
-:mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris & Monaghan 1997),
-:mod:`~meshless.hydro.integrate` (KDK leapfrog, adaptive H), :mod:`~meshless.hydro.run`
-(run loop, checkpoints, CLI).  Derivations: docs/hydro.md.
+The engine files: :mod:`~meshless.hydro.state` (particle state), :mod:`~meshless.hydro.eos`
+(equations of state), :mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris &
+Monaghan 1997), :mod:`~meshless.hydro.pairkernels` (the shared numba pair primitives),
+:mod:`~meshless.hydro.pairlist` (pair lists and H), :mod:`~meshless.hydro.scheme` (the scheme
+protocol, :data:`SCHEMES`, :func:`register`, :func:`make`), :mod:`~meshless.hydro.steploop`
+(the compiled step loop), :mod:`~meshless.hydro.integrate` (the Simulation: KDK leapfrog,
+adaptive H) and :mod:`~meshless.hydro.run` (the run driver and checkpoints).  The families,
+one folder each, register their schemes on import: :mod:`~meshless.hydro.sph` (the (Z, y) SPH
+family: ssph, ssph-ac, disph, ydisph, ve, spsph), :mod:`~meshless.hydro.mfm` (meshless finite
+mass) and :mod:`~meshless.hydro.efg` (Lagrangian element-free Galerkin).  Derivations:
+docs/hydro.md.
 """
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, Simulation

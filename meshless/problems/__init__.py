@@ -1,22 +1,33 @@
 """Hydrodynamics test problems: initial conditions, reference solutions and metrics.
 
-Every problem is built by :func:`get` and returned as a :class:`Problem`::
+Every problem is built by :func:`get` and returned as a :class:`Problem`:
 
-    from meshless import problems
-    prob = problems.get("sod", dim=1, n=700)      # 1D Sod shock tube, ~700 particles per tube
-    prob.x, prob.v, prob.m, prob.u                # initial particle state
-    prob.reference(prob.x, 0.2)                   # exact solution {rho, v, p} at the particles
-    prob.errors(state, t=0.2)                     # L1 errors of rho, v, p away from boundaries
+>>> from meshless import problems
+>>> prob = problems.get("sod", dim=1, n=100)      # 1D Sod shock tube, ~100 particles per tube
+>>> prob.x.shape, prob.v.shape, prob.m.shape, prob.u.shape    # the initial particle state
+((198, 1), (198, 1), (198,), (198,))
+>>> sorted(prob.reference(prob.x, 0.2))           # exact solution at the particles at t = 0.2
+['p', 'rho', 'v']
 
-``names()`` lists the problems:
+``prob.errors(state, t=0.2)`` gives the L1 errors of rho, v, p of a run's state away from the
+boundaries. ``names()`` lists the problems (one module each):
 
-============  ==============================================================================
-``sod``       Sod (1978) shock tube, 1D (2D/3D: tube with periodic cross-section)
-``strong_shock``  Toro (2009) test 3 (p = 1000 | 0.01), 1D tube like ``sod``
-``contact``   contact discontinuity in pressure equilibrium moving at uniform velocity
-              (density contrast 4 or 10), periodic, 1D/2D/3D
-``square``    Saitoh & Makino (2013) 2D square test, with or without bulk velocity
-============  ==============================================================================
+====================  ======================================================================
+``sod``               Sod (1978) shock tube, 1D (2D/3D: a tube with periodic cross-section)
+``strong_shock``      Toro (2009) test 3 (p = 1000 | 0.01), a tube like ``sod``
+``contact``           contact discontinuity in pressure equilibrium moving at uniform
+                      velocity (density contrast 4 or 10), periodic, 1D/2D/3D
+``square``            Saitoh & Makino (2013) 2D square test, with or without bulk velocity
+``soundwave``         a travelling linear sound wave in a periodic box (Hopkins 2015, sect. 4)
+``noh``               Noh (1987) implosion, planar (1D) or cylindrical (2D)
+``kh``                Kelvin-Helmholtz: the smooth McNally, Lyra & Passy (2012) test and a
+                      sharp variant; the pyro grid reference (:func:`kh.grid_reference`)
+``gresho``            the Gresho-Chan vortex, a steady rotating flow in pressure balance
+``shear``             a cold Keplerian disc (Hopkins 2015's "Keplerian disk"), shear noise
+``hydrostatic``       air on water: two ideal-gas layers at rest under uniform gravity
+``free_surface``      a liquid layer at rest under gravity, zero pressure above it
+``acoustic_contact``  a small sound pulse crossing a contact (pressure uniform)
+====================  ======================================================================
 
 The geometry, the meaning of ``n`` and every choice the papers leave open are written down in
 ``docs/problems.md``. The metric functions (plain functions of arrays) are in

@@ -101,8 +101,8 @@ def cell_averages(profile, xc, yc, dx, dy, gamma, order=4):
     --------
     >>> import numpy as np
     >>> uniform = lambda x, y: (np.ones_like(x), 0.5 + 0 * x, 0 * x, np.full_like(x, 2.0))
-    >>> [float(a[0]) for a in cell_averages(uniform, np.array([0.5]), np.array([0.5]),
-    ...                                     0.1, 0.1, gamma=2.0)]
+    >>> [round(float(a[0]), 12) for a in cell_averages(uniform, np.array([0.5]),
+    ...                                               np.array([0.5]), 0.1, 0.1, gamma=2.0)]
     [1.0, 0.5, 0.0, 2.125]
     """
     xi, w = _gauss(order)
