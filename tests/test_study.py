@@ -1,5 +1,6 @@
 """meshless.study: hashing, caching/resume after a kill, error recording, tables, pool."""
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -303,3 +304,64 @@ def test_malformed_local_scheduler_is_a_usage_error(toy, tmp_path):
         assert r.returncode == 2 and "write local:N with N >= 1" in r.stderr, r.stderr
         assert "Traceback" not in r.stderr
     assert _counter(toy) == []
+
+
+# ------------------------------------------------------------------ failures as data (issue 18)
+
+def test_failure_records_from_breakdown_attributes():
+    """One encoding of a failed case, read from the Breakdown's attributes (never from its
+    message): a message whose text names another time, particle or quantity does not change
+    the record; a refusal at set-up is "unsupported" with no time; old caches still read."""
+    from meshless.errors import Breakdown
+    from meshless.study import case_outcome, failure_record, status_text
+    exc = Breakdown("internal energy of particle 3 is -1 at t=9.9 (quantity rho)", t=0.125,
+                    particle=16, quantity="u", value=-4.36)
+    rec = failure_record(exc, t=0.5)
+    assert rec == {"status": "failed", "t_fail": 0.125, "particle": 16, "quantity": "u",
+                   "error": "Breakdown: internal energy of particle 3 is -1 at t=9.9 "
+                            "(quantity rho)"}
+    assert failure_record(ValueError("a metric refused NaN"), t=0.5) == {
+        "status": "failed", "t_fail": 0.5, "particle": None, "quantity": None,
+        "error": "ValueError: a metric refused NaN"}
+    un = failure_record(exc, "unsupported")
+    assert un["status"] == "unsupported" and un["t_fail"] is None
+    assert failure_record(exc, where="background run")["error"].startswith("background run: ")
+    assert len(failure_record(ValueError("x" * 5000))["error"]) == 2000
+    with pytest.raises(ValueError, match="status='broken'"):
+        failure_record(exc, "broken")
+    assert status_text(rec) == ("failed at t = 0.125 (particle 16, u): Breakdown: internal "
+                                "energy of particle 3 is -1 at t=9.9 (quantity rho)")
+    assert status_text(un, width=30) == "unsupported: Breakdown: internal energy ..."
+    assert status_text({"blip": 0.5}) == "ok"
+    # the caches of before: {"failed": message} (contact, shocks) and a status without particle
+    assert case_outcome({"failed": "ValueError: u < 0"}) == {
+        "status": "failed", "t_fail": None, "error": "ValueError: u < 0", "particle": None,
+        "quantity": None}
+    assert status_text({"failed": "ValueError: u < 0"}) == "failed: ValueError: u < 0"
+    assert case_outcome({"status": "failed", "t_fail": 0.3, "error": "E"})["particle"] is None
+    # the record survives the cache (JSON) unchanged
+    assert json.loads(json.dumps(rec)) == rec
+
+
+def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
+    """Through the studies' helper (studies/_flows.py): a real breakdown of the engine (ssph on
+    the free surface, n = 8: u < 0 at particle 16) is "failed" with the engine's time,
+    particle and quantity; efg on walls is "unsupported"; run_series keeps the samples before
+    the breakdown."""
+    from meshless import problems
+    from meshless.study import load_helper, studies_dir
+    flows = load_helper(studies_dir() / "kh.py", "_flows")
+    prob = problems.get("free_surface", n=8)
+    with pytest.raises(flows.CaseFailed) as info:
+        flows.run(prob, "ssph", t_end=0.05)
+    rec = info.value.record
+    assert rec["status"] == "failed" and rec["particle"] == 16 and rec["quantity"] == "u"
+    assert 0.02 < rec["t_fail"] < 0.025 and "internal energy of particle 16" in rec["error"]
+    with pytest.raises(flows.CaseFailed) as info:
+        flows.run(problems.get("hydrostatic", n=8), "efg", t_end=0.05)
+    assert info.value.record["status"] == "unsupported"
+    assert "periodic on every axis" in info.value.record["error"]
+    r = flows.run_series(prob, "ssph", [0.0, 0.01, 0.02, 0.03, 0.04],
+                         lambda st, t: {"t": t})
+    assert r["t"] == [0.0, 0.01, 0.02] and r["status"] == "failed"
+    assert (r["particle"], r["quantity"]) == (16, "u") and 0.02 < r["t_fail"] < 0.03
