@@ -886,7 +886,8 @@ def write_index(out="results") -> pathlib.Path:
             continue
         lines += [f"## {d.name}", ""]
         for t in tables:
-            lines += [f"### {t.stem}", "", t.read_text().rstrip(), ""]
+            text, why = _read_text(t)
+            lines += [f"### {t.stem}", "", (text if text is not None else f"({why})").rstrip(), ""]
         if figures:
             lines += ["Figures: " + ", ".join(f"[{f.name}]({d.name}/{f.name})" for f in figures), ""]
     path = out / "index.md"
