@@ -60,18 +60,19 @@ __all__ = ["QUESTIONS", "methods", "gather", "headline_rows", "write_report", "r
            "render_html", "record_study_all", "update_readme", "readme_block",
            "readme_sections", "ReportWarning", "BEGIN", "END"]
 
-#: (question key, column label, study expected to answer it) in the column order of the
-#: headline table (the talk's questions); a study's headline.json may give its own label
+#: (question key, column label) in the column order of the headline table (the talk's
+#: questions); a study's headline.json may give its own label, and a study declares the
+#: questions it answers in its ``ANSWERS`` (named in the report while it has not been run)
 QUESTIONS = (
-    ("consistency_order", "gradient consistency order", "consistency"),
-    ("e0_noise", "E0 noise", "noise"),
-    ("contact_blip", "contact blip", "contact"),
-    ("square_error", "square shape error", "contact"),
-    ("strong_shock_l1", "strong-shock L1(rho)", "shocks"),
-    ("kh_growth", "KH growth / grid", "kh"),
-    ("gresho_order", "Gresho order", "noise"),
-    ("air_water_vrms", "air-on-water v_rms", "hydrostatic"),
-    ("cost_per_particle_step", "cost per particle-step", "cost"),
+    ("consistency_order", "gradient consistency order"),
+    ("e0_noise", "E0 noise"),
+    ("contact_blip", "contact blip"),
+    ("square_error", "square shape error"),
+    ("strong_shock_l1", "strong-shock L1(rho)"),
+    ("kh_growth", "KH growth / grid"),
+    ("gresho_order", "Gresho order"),
+    ("air_water_vrms", "air-on-water v_rms"),
+    ("cost_per_particle_step", "cost per particle-step"),
 )
 #: the directions of a headline column's ``better``
 BETTER = ("lower", "higher", "closer to 1")
@@ -314,13 +315,24 @@ def _best(values, better):
     return {m for m, v in vals.items() if key(v) == b}
 
 
+def _expected(data):
+    """{question: the first study (in list order) whose ``ANSWERS`` names it}."""
+    out = {}
+    for name, mod in (data.get("modules") or {}).items():
+        answers = getattr(mod, "ANSWERS", ())
+        for q in answers if isinstance(answers, (tuple, list)) else ():
+            out.setdefault(q, name)
+    return out
+
+
 def headline_rows(data):
     """The headline table as ``(columns, rows)``: columns ``[(question, label, better, study,
     table)]``; rows ``[(method, [cell, ...])]`` with cell ``{"text", "value", "study", "table",
     "best"}`` (``text`` is ``"missing"`` when the study or the value is absent)."""
     cols = []
-    for q, label, expected in QUESTIONS:
-        study, entry = data["answers"].get(q, (expected, None))
+    expected = _expected(data)
+    for q, label in QUESTIONS:
+        study, entry = data["answers"].get(q, (expected.get(q), None))
         if entry is None:
             cols.append((q, label, None, study, None, {}))
         else:
@@ -373,12 +385,16 @@ def _headline_md(data, prefix="", exclude=()):
 
 def _sources_md(data):
     out = []
-    for q, label, expected in QUESTIONS:
-        study, entry = data["answers"].get(q, (expected, None))
+    expected = _expected(data)
+    for q, label in QUESTIONS:
+        study, entry = data["answers"].get(q, (expected.get(q), None))
         if entry is None:
-            who = f"study `{expected}`" if expected else "no study yet"
-            out.append(f"- {label}: {MISSING} ({who} has not written it: "
-                       f"`meshless study {expected or 'NAME'}`)")
+            if study:
+                out.append(f"- {label}: {MISSING} (study `{study}` has not written it: "
+                           f"`meshless study {study}`)")
+            else:
+                out.append(f"- {label}: {MISSING} (no study answers it yet: a study lists "
+                           f"`{q}` in its ANSWERS and writes it to its headline.json)")
         else:
             out.append(f"- {entry.get('label') or label}: study `{study}`, table "
                        f"`{study}/{entry.get('table', '?')}`"

@@ -53,6 +53,8 @@ import numpy as np
 
 DESCRIPTION = "consistency of SPH / partition-of-unity / MLS gradients vs h, fixed and growing neighbours"
 VERSION = 1
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("consistency_order",)
 
 ARRANGEMENTS = ("lattice", "perturbed", "glass")
 ESTIMATORS = ("sph", "sph-diff", "sph-corrected", "lanson-vila", "mls1", "mls2")

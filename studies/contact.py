@@ -21,6 +21,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = "pressure blip at a 1D/2D contact and the 2D square test for every scheme"
 VERSION = 2
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("contact_blip", "square_error")
 
 _flows = load_helper(__file__, "_flows")
 #: every scheme of the engine, in table order (new schemes join by name; studies/_flows.py)

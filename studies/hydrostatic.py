@@ -43,6 +43,8 @@ from meshless.study import load_helper
 DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gravity: spurious "
                "v_rms/c_s of every scheme")
 VERSION = 1
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("air_water_vrms",)
 
 
 _flows = load_helper(__file__, "_flows")

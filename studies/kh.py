@@ -34,6 +34,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = "McNally KH: M(t) of every scheme vs the pyro grid, density maps, growth ratio"
 VERSION = 1
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("kh_growth",)
 
 
 _flows = load_helper(__file__, "_flows")

@@ -48,6 +48,8 @@ from meshless.study import load_helper
 DESCRIPTION = ("Gresho convergence and E0 noise, Keplerian-disc shear noise and break-up time, "
                "for every scheme")
 VERSION = 1
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("e0_noise", "gresho_order")
 
 
 _flows = load_helper(__file__, "_flows")

@@ -22,6 +22,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = "Sod and Toro-3 shock tubes: L1 error vs N for every scheme, orders, profiles, strong-shock alpha table"
 VERSION = 2
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("strong_shock_l1",)
 
 _flows = load_helper(__file__, "_flows")
 #: every scheme of the engine, in table order (new schemes join by name; studies/_flows.py)

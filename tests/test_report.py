@@ -74,7 +74,7 @@ def test_report_names_every_method_and_study_and_shows_missing(reduced, capsys):
     assert cells["mfm"]["gradient order (higher)"] == "[1.5](alpha/orders.md)"
     assert cells["efg"]["gradient order (higher)"] == "missing"   # NaN -> null -> missing
     assert cells["disph"]["gradient order (higher)"] == "missing"
-    for q, label, _ in report.QUESTIONS[1:]:                      # nobody answered these
+    for q, label in report.QUESTIONS[1:]:                         # nobody answered these
         assert all(cells[m][label] == "missing" for m in cells), label
     assert all(c for r in rows for c in r)                        # never a blank cell
     # every study named; the one not run is missing
@@ -284,7 +284,7 @@ def _headlines_from_readme(out):
     key = rt.headline_key()
     tab = rt.table(key)
     header = list(next(iter(tab.values())))[1:]
-    questions = [q for q, _, _ in report.QUESTIONS if q not in report.README_EXCLUDE]
+    questions = [q for q, _ in report.QUESTIONS if q not in report.README_EXCLUDE]
     assert len(header) == len(questions)
     docs = {}
     for q, col in zip(questions, header):
@@ -364,7 +364,7 @@ def test_malformed_headline_field_is_named_and_left_out(tmp_path, capsys, field,
     assert says in err                                  # the CLI prints it once
     md = (out / "report.md").read_text()
     head, rows = _md_table(md, "method")
-    cells = {r[0]: r[1 + [q for q, _, _ in report.QUESTIONS].index("contact_blip")] for r in rows}
+    cells = {r[0]: r[1 + [q for q, _ in report.QUESTIONS].index("contact_blip")] for r in rows}
     if field == "values":                               # the entry is skipped
         assert set(cells.values()) == {"missing"}
     else:                                               # only the field is left out
@@ -390,7 +390,7 @@ def test_malformed_headline_documents_and_values(tmp_path, capsys):
     assert "square_error.values['ssph'] is \"0.3\", not a finite number" in text
     assert "square_error.values['disph'] is true" in text
     head, rows = _md_table((out / "report.md").read_text(), "method")
-    k = 1 + [q for q, _, _ in report.QUESTIONS].index("square_error")
+    k = 1 + [q for q, _ in report.QUESTIONS].index("square_error")
     cells = {r[0]: r[k] for r in rows}
     assert cells["ve"] == "**0.2**" and cells["ssph"] == cells["disph"] == "missing"
 
@@ -512,3 +512,26 @@ def report_section(out):
     assert "not a PNG of the results folder" in html
     assert "<p>The orders.</p>" in html and "id='alpha-orders'" in html
     assert "<p class='note'>A line.</p>" in html
+
+
+def test_unanswered_questions_name_the_study_that_answers_them(tmp_path):
+    """A question not yet answered names the study whose ANSWERS lists it (the report knows no
+    study); each study's headline writes exactly the questions its ANSWERS lists."""
+    out = tmp_path / "results"
+    out.mkdir()
+    report.write_report(out)
+    md = (out / "report.md").read_text()
+    want = {"consistency_order": "consistency", "e0_noise": "noise", "contact_blip": "contact",
+            "square_error": "contact", "strong_shock_l1": "shocks", "kh_growth": "kh",
+            "gresho_order": "noise", "air_water_vrms": "hydrostatic"}
+    labels = dict(report.QUESTIONS)
+    for q, name in want.items():
+        assert f"- {labels[q]}: missing (study `{name}` has not written it: `meshless study " \
+               f"{name}`)" in md, q
+    assert "- cost per particle-step: missing (no study answers it yet" in md
+    cons = study.load_study("consistency")
+    assert set(cons.headline([])) == set(cons.ANSWERS)
+    contact = study.load_study("contact")
+    assert set(contact.headline([], [])) == set(contact.ANSWERS)
+    shocks = study.load_study("shocks")
+    assert set(shocks.headline([])) == set(shocks.ANSWERS)
