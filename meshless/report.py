@@ -270,7 +270,9 @@ def gather(out="results", directory=None, sections=True):
         ``answers``: ``{question: (study name, headline entry)}``, the first study (in list
         order) that answers each question;
         ``study_all``: the validated record of the last ``meshless study all`` (or None);
-        ``warnings``: every problem met, one line each (also issued as ReportWarning).
+        ``warnings``: every problem met, one line each (also issued as ReportWarning);
+        ``modules``: {name: the imported study module} (empty when ``sections`` is False);
+        ``warn``: the callable that records a warning (for the renderers).
     """
     out = pathlib.Path(out)
     warn = _Warnings()
@@ -588,8 +590,7 @@ def _md_to_html(md, root, warn):
             tab = _html_table(rows)
             body.append(f"<div class='scroll'>{tab}</div>" if len(rows) > 40 else tab)
             continue
-        elif s.startswith(("- ", "* ")) and not (s.startswith("*") and s.endswith("*")
-                                                 and not s.startswith("* ")):
+        elif s.startswith(("- ", "* ")):
             flush()
             items = []
             while k < len(lines) and lines[k].strip().startswith(("- ", "* ")):
