@@ -372,7 +372,8 @@ def _cmd_study(args):
             wall = time.perf_counter() - t_start
             try:
                 report.record_study_all(args.out, wall, names, args.quick)
-                md, html = report.write_report(args.out, directory=args.studies_dir)
+                md, html = _with_report_warnings(report.write_report, args.out,
+                                                 directory=args.studies_dir)
             except OSError as exc:
                 print(f"meshless study: error: cannot write the report: {exc}", file=sys.stderr)
                 return 2
@@ -395,41 +396,44 @@ def _study_status(args):
     return 0
 
 
-def _cmd_report(args):
+def _with_report_warnings(fn, *args, seen=None, **kw):
+    """``fn(*args, **kw)`` printing each :class:`meshless.report.ReportWarning` once as
+    ``meshless report: warning: ...`` on stderr (other warnings pass through)."""
     import warnings
 
     from meshless import report
-    seen = []
-
-    def show(caught):
-        for w in caught:
-            msg = str(w.message)
-            if issubclass(w.category, report.ReportWarning) and msg not in seen:
-                seen.append(msg)
-                print(f"meshless report: warning: {msg}", file=sys.stderr)
-            elif not issubclass(w.category, report.ReportWarning):
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-
+    seen = [] if seen is None else seen
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", report.ReportWarning)
         try:
-            md, html = report.write_report(args.out, directory=args.studies_dir)
-        except (ValueError, OSError) as exc:
-            show(caught)
-            print(f"meshless report: error: {exc}", file=sys.stderr)
-            return 2
-    show(caught)
+            return fn(*args, **kw)
+        finally:
+            for w in caught:
+                msg = str(w.message)
+                if not issubclass(w.category, report.ReportWarning):
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+                elif msg not in seen:
+                    seen.append(msg)
+                    print(f"meshless report: warning: {msg}", file=sys.stderr)
+
+
+def _cmd_report(args):
+    from meshless import report
+    seen = []
+    try:
+        md, html = _with_report_warnings(report.write_report, args.out,
+                                         directory=args.studies_dir, seen=seen)
+    except (ValueError, OSError) as exc:
+        print(f"meshless report: error: {exc}", file=sys.stderr)
+        return 2
     print(f"report: {md} and {html}")
     if args.readme:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", report.ReportWarning)
-            try:
-                path = report.update_readme(args.readme, args.out, directory=args.studies_dir)
-            except (ValueError, OSError) as exc:
-                show(caught)
-                print(f"meshless report: error: {exc}", file=sys.stderr)
-                return 2
-        show(caught)
+        try:
+            path = _with_report_warnings(report.update_readme, args.readme, args.out,
+                                         directory=args.studies_dir, seen=seen)
+        except (ValueError, OSError) as exc:
+            print(f"meshless report: error: {exc}", file=sys.stderr)
+            return 2
         print(f"README results block rewritten: {path}")
     return 0
 
