@@ -42,6 +42,7 @@ from __future__ import annotations
 import pathlib
 import tempfile
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -52,10 +53,37 @@ FLOW_SPH = {"kernel": "quintic", "neighbours": 40, "av": {"switch": "mm97", "bal
 SETTINGS = ("flow", "default", "inviscid")
 
 
+class Registered(Sequence):
+    """The names of ``meshless.hydro.SCHEMES`` in registration order, read at each use: a
+    study's ``SCHEMES = _flows.schemes()`` is live, so a scheme registered after the study was
+    imported joins its cases and tables by name (a test may still replace it by a tuple)."""
+
+    @staticmethod
+    def _names():
+        from meshless.hydro import SCHEMES as registered
+        return tuple(registered)
+
+    def __getitem__(self, k):
+        return self._names()[k]
+
+    def __len__(self):
+        return len(self._names())
+
+    def __eq__(self, other):
+        if isinstance(other, (tuple, list, Sequence)):
+            return self._names() == tuple(other)
+        return NotImplemented
+
+    __hash__ = None
+
+    def __repr__(self):
+        return f"Registered{self._names()!r}"
+
+
 def schemes():
-    """Every registered scheme, in the one scheme order (``meshless.hydro.SCHEMES``)."""
-    from meshless.hydro import SCHEMES as registered
-    return tuple(registered)
+    """Every registered scheme, in the one scheme order (``meshless.hydro.SCHEMES``), as a live
+    sequence (:class:`Registered`)."""
+    return Registered()
 
 
 class CaseFailed(Exception):

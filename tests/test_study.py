@@ -365,3 +365,24 @@ def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
                          lambda st, t: {"t": t})
     assert r["t"] == [0.0, 0.01, 0.02] and r["status"] == "failed"
     assert (r["particle"], r["quantity"]) == (16, "u") and 0.02 < r["t_fail"] < 0.03
+
+
+def test_studies_follow_the_one_scheme_order_live(monkeypatch):
+    """Every hydro study lists its schemes in hydro.SCHEMES's order, read at each use: a
+    scheme registered after the study was imported joins its cases and headline by name."""
+    from meshless import hydro
+    from meshless.hydro.sph.schemes import SSPH
+    from meshless.study import load_study
+    names = ("acoustic", "contact", "hydrostatic", "kh", "noise", "shocks")
+    mods = {n: load_study(n) for n in names}
+    for n, mod in mods.items():
+        assert list(mod.SCHEMES) == list(hydro.SCHEMES), n
+
+    class Late(SSPH):
+        name = "late-test"
+
+    monkeypatch.setitem(hydro.SCHEMES, "late-test", Late)
+    for n, mod in mods.items():
+        assert list(mod.SCHEMES)[-1] == "late-test", n
+        assert any(c.get("scheme") == "late-test" for c in mod.cases(True)), n
+    assert "late-test" in mods["contact"].headline([], [])["contact_blip"]["values"]
