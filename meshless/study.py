@@ -352,14 +352,38 @@ def _watch_parent(parent_pid, ppid0, period):
             os._exit(1)
 
 
-def _worker_init(parent_pid, period=0.5):
-    """Pool initializer: a worker must not outlive the study process that started it.
+def user_scheme_modules():
+    """The modules (outside the package) that define the schemes registered in this process,
+    when the hydro engine is loaded: a pool worker imports them (:func:`_worker_init`), so a
+    scheme a user registered runs by name in the worker too. Schemes defined in ``__main__``
+    or inside a function cannot be re-imported and are left out."""
+    hydro = sys.modules.get("meshless.hydro")
+    if hydro is None or not hasattr(hydro, "SCHEMES"):
+        return ()
+    mods = {getattr(cls, "__module__", "") for cls in hydro.SCHEMES.values()}
+    return tuple(sorted(m for m in mods if m and m != "__main__"
+                        and m.split(".")[0] != "meshless"))
+
+
+def _import_plugins(modules):
+    import importlib
+    for m in modules:
+        try:
+            importlib.import_module(m)
+        except Exception:   # noqa: BLE001 - the case then fails naming the unknown scheme
+            pass
+
+
+def _worker_init(parent_pid, period=0.5, plugins=()):
+    """Pool initializer: a worker must not outlive the study process that started it, and it
+    knows the schemes registered there.
 
     A SIGKILLed study cannot shut its pool down, and its workers would otherwise wait forever
     on their call queue. On Linux ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` has the kernel send
     SIGTERM to the worker when its parent dies; everywhere, a daemon thread polls
     ``os.getppid()`` (re-parenting) and whether ``parent_pid`` still exists every ``period``
-    seconds and ends the worker with ``os._exit`` when the study is gone.
+    seconds and ends the worker with ``os._exit`` when the study is gone. ``plugins``: the
+    modules of :func:`user_scheme_modules`, imported so that their schemes register here too.
     """
     ppid0 = os.getppid()
     if sys.platform.startswith("linux"):
@@ -373,6 +397,7 @@ def _worker_init(parent_pid, period=0.5):
         os._exit(1)
     threading.Thread(target=_watch_parent, args=(parent_pid, ppid0, period), daemon=True,
                      name="meshless-parent-watch").start()
+    _import_plugins(plugins)
 
 
 def default_cost(params) -> float:
@@ -480,7 +505,7 @@ def _make_executor(workers, scheduler):
     # process already using GNU OpenMP"); spawned workers are still children of this process
     import multiprocessing
     return cf.ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
-                                  initargs=(os.getpid(),),
+                                  initargs=(os.getpid(), 0.5, user_scheme_modules()),
                                   mp_context=multiprocessing.get_context("spawn")), None
 
 

@@ -386,3 +386,39 @@ def test_studies_follow_the_one_scheme_order_live(monkeypatch):
         assert list(mod.SCHEMES)[-1] == "late-test", n
         assert any(c.get("scheme") == "late-test" for c in mod.cases(True)), n
     assert "late-test" in mods["contact"].headline([], [])["contact_blip"]["values"]
+
+
+def test_pool_workers_know_the_schemes_registered_in_the_study_process(tmp_path, monkeypatch):
+    """A scheme registered from a user's module runs by name in the pool's workers too (they
+    import the modules of the registered schemes, meshless.study.user_scheme_modules)."""
+    from meshless import hydro, study
+    (tmp_path / "plug_scheme_mod.py").write_text(textwrap.dedent('''
+        from meshless import hydro
+        from meshless.hydro.sph.schemes import SSPH
+
+        @hydro.register
+        class Plug(SSPH):
+            name = "plug-test"
+        '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(hydro.SCHEMES, "ssph", hydro.SCHEMES["ssph"])   # restored after
+    import plug_scheme_mod   # noqa: F401  (registers plug-test here)
+    try:
+        assert study.user_scheme_modules() == ("plug_scheme_mod",)
+        d = tmp_path / "studies"
+        d.mkdir()
+        (d / "knows.py").write_text(textwrap.dedent('''
+            def cases(quick):
+                return [{"k": 0}, {"k": 1}]
+            def run_case(p):
+                from meshless import hydro
+                return {"known": "plug-test" in hydro.SCHEMES}
+            def report(results, out, quick):
+                pass
+            '''))
+        run = study.run_study("knows", workers=2, out=tmp_path / "res", directory=d,
+                              progress=False)
+        assert run.ok and [r["known"] for _, r in run.results] == [True, True]
+    finally:
+        hydro.SCHEMES.pop("plug-test", None)
+        sys.modules.pop("plug_scheme_mod", None)
