@@ -9,15 +9,17 @@
 
 The engine files: :mod:`~meshless.hydro.state` (particle state), :mod:`~meshless.hydro.eos`
 (equations of state), :mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris &
-Monaghan 1997), :mod:`~meshless.hydro.pairkernels` (the shared numba pair primitives),
+Monaghan 1997), :mod:`~meshless.hydro.external` (compiled external accelerations),
+:mod:`~meshless.hydro.pairkernels` (the shared numba pair primitives),
 :mod:`~meshless.hydro.pairlist` (pair lists and H), :mod:`~meshless.hydro.scheme` (the scheme
-protocol, :data:`SCHEMES`, :func:`register`, :func:`make`), :mod:`~meshless.hydro.steploop`
-(the compiled step loop), :mod:`~meshless.hydro.integrate` (the Simulation: KDK leapfrog,
-adaptive H) and :mod:`~meshless.hydro.run` (the run driver and checkpoints).  The families,
-one folder each, register their schemes on import: :mod:`~meshless.hydro.sph` (the (Z, y) SPH
-family: ssph, ssph-ac, disph, ydisph, ve, spsph), :mod:`~meshless.hydro.mfm` (meshless finite
-mass) and :mod:`~meshless.hydro.efg` (Lagrangian element-free Galerkin).  Derivations:
-docs/hydro.md.
+protocol, :data:`SCHEMES`, :func:`register`, :func:`make`), :mod:`~meshless.hydro.stages`
+(the compiled stages of a KDK step), :mod:`~meshless.hydro.steploop` (the compiled driver),
+:mod:`~meshless.hydro.integrate` (the Simulation and ``advance_to``),
+:mod:`~meshless.hydro.checkpoint` (checkpoints, the problem fingerprint) and
+:mod:`~meshless.hydro.run` (the run driver).  The families, one folder each, register their
+schemes on import: :mod:`~meshless.hydro.sph` (the (Z, y) SPH family: ssph, ssph-ac, disph,
+ydisph, ve, spsph), :mod:`~meshless.hydro.mfm` (meshless finite mass) and
+:mod:`~meshless.hydro.efg` (Lagrangian element-free Galerkin).  Derivations: docs/hydro.md.
 """
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, Simulation
