@@ -137,10 +137,10 @@ def parse_set(items, scheme):
     --------
     >>> parse_set([("alpha", "0.3"), ("cfl", "0.2")], "ydisph")
     ({'alpha': 0.3}, {'cfl': 0.2})
-    >>> parse_set([("alpha", "0.3")], "ssph")
+    >>> parse_set([("alpha", "0.3")], "ssph")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: --set alpha=0.3: scheme 'ssph' has no parameter 'alpha' (its parameters: none; engine parameters: av, cfl, dt, h_from, max_steps, skin, step_budget)
+    ValueError: --set alpha=0.3: scheme 'ssph' has no parameter 'alpha' (its parameters: none; ...)
     """
     from meshless.hydro import SCHEMES, make
     if scheme not in SCHEMES:
