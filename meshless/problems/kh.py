@@ -360,7 +360,8 @@ def main(argv=None):
     import argparse
 
     from meshless.reference import grid
-    ap = argparse.ArgumentParser(description="Regenerate the pyro references of the McNally KH "
+    ap = argparse.ArgumentParser(prog="python -m meshless.problems.kh",
+                                 description="Regenerate the pyro references of the McNally KH "
                                              "test (meshless.reference.grid).")
     ap.add_argument("--resolution", type=int, nargs="+", default=list(GRID_SHIPPED))
     ap.add_argument("--solver", default=grid.DEFAULT_SOLVER)
