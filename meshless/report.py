@@ -55,6 +55,7 @@ import re
 import warnings
 
 from meshless.io import atomic_write_text
+from meshless.study import ReportWarning
 
 __all__ = ["QUESTIONS", "methods", "gather", "headline_rows", "write_report", "render_markdown",
            "render_html", "record_study_all", "update_readme", "readme_block",
@@ -80,11 +81,6 @@ MISSING = "missing"
 BEGIN = "<!-- results:begin -->"
 END = "<!-- results:end -->"
 _STUDY_ALL = "study_all.json"
-
-
-class ReportWarning(UserWarning):
-    """A malformed input of the report (the message names the file and the field); the report
-    goes on without it."""
 
 
 def methods():
@@ -246,7 +242,14 @@ def _section(mod, name, d, warn):
     hook = getattr(mod, "report_section", None) if mod is not None else None
     if callable(hook):
         try:
-            text = hook(d)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ReportWarning)
+                text = hook(d)
+            for w in caught:            # the hook's own warnings join the report's list
+                if issubclass(w.category, ReportWarning):
+                    warn(str(w.message))
+                else:
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
             if isinstance(text, str):
                 return text
             warn(f"study {name}: report_section returned a {type(text).__name__}, not a "

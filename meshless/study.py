@@ -101,7 +101,7 @@ __all__ = [
     "write_table", "write_index", "StudyRun", "check_writable", "default_cost", "study_status",
     "CaseStatus", "format_status", "write_headline", "FAILURES", "failure_record",
     "case_outcome", "status_text", "read_table", "TableError", "markdown_table", "scheme_order",
-    "report_section",
+    "report_section", "ReportWarning",
 ]
 
 ENV_STUDIES = "MESHLESS_STUDIES"
@@ -1156,6 +1156,11 @@ def scheme_order(names) -> list:
 
 # ------------------------------------------------------------------ report sections
 
+class ReportWarning(UserWarning):
+    """A malformed input of the report (the message names the file and the field); the report
+    goes on without it (``meshless report`` prints each once)."""
+
+
 def _read_text(path):
     """``(text, None)`` or ``(None, reason)`` of a UTF-8 text file."""
     try:
@@ -1186,7 +1191,8 @@ def report_section(out, items=(), rest=True, warn=None) -> str:
         Append every other ``*.md`` table and ``*.png`` figure of the folder, alphabetically,
         so nothing a study wrote is missing from the report.
     warn : callable(str), optional
-        Called with a line naming each table file that is not readable text (it is skipped).
+        Called with a line naming each table file that is not readable text (it is skipped);
+        default: a :class:`ReportWarning`.
 
     Returns
     -------
@@ -1197,6 +1203,11 @@ def report_section(out, items=(), rest=True, warn=None) -> str:
     out = pathlib.Path(out)
     name = out.name
     lines, shown = [], set()
+    if warn is None:
+        import warnings
+
+        def warn(msg):
+            warnings.warn(msg, ReportWarning, stacklevel=4)
 
     def table(stem, caption=None):
         f = out / f"{stem}.md"

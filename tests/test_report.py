@@ -535,3 +535,19 @@ def test_unanswered_questions_name_the_study_that_answers_them(tmp_path):
     assert set(contact.headline([], [])) == set(contact.ANSWERS)
     shocks = study.load_study("shocks")
     assert set(shocks.headline([])) == set(shocks.ANSWERS)
+
+
+def test_unreadable_tables_and_figures_are_left_out_with_a_warning(tmp_path, capsys):
+    out = tmp_path / "results"
+    d = out / "contact"
+    d.mkdir(parents=True)
+    (d / "blip.md").write_bytes(b"\x89PNG\r\n\x1a\n\0\0")
+    (d / "square.md").write_bytes(b"| a |\n|---|\n| \xe9 |\n")
+    (d / "ok.md").write_text("| a |\n|---|\n| 1 |\n")
+    msgs, _ = _report_warnings(capsys, out)
+    text = "\n".join(msgs)
+    assert f"{d / 'blip.md'}: a binary file, not text; left out of the report" in text
+    assert f"{d / 'square.md'}: not UTF-8 text (byte 14)" in text
+    md = (out / "report.md").read_text()
+    assert "### contact/ok" in md and "### contact/blip" not in md
+    assert "<td>1</td>" in (out / "report.html").read_text()
