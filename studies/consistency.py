@@ -336,6 +336,17 @@ SCHEME_ESTIMATOR = {"ssph": "sph", "ssph-ac": "sph", "disph": "sph", "ydisph": "
                     "spsph": "sph", "mfm": "lanson-vila", "efg": "mls1"}
 
 
+def estimator_of(scheme):
+    """The estimator behind a scheme's gradients: :data:`SCHEME_ESTIMATOR`, else ``"sph"`` for
+    any other member of the (Z, y) family (a scheme a user registered), else None."""
+    if scheme in SCHEME_ESTIMATOR:
+        return SCHEME_ESTIMATOR[scheme]
+    from meshless.hydro import SCHEMES
+    from meshless.hydro.sph.schemes import ZYScheme
+    cls = SCHEMES.get(scheme)
+    return "sph" if isinstance(cls, type) and issubclass(cls, ZYScheme) else None
+
+
 def headline(orders) -> dict:
     """``consistency_order``: per scheme, the least-squares order of its estimator's gradient
     error on the 2D glass at the fixed neighbour number (``orders.md``; higher is better)."""
@@ -345,7 +356,12 @@ def headline(orders) -> dict:
            and r["neighbours"] == str(NGB_FIXED[dim])}
     return {"consistency_order": {
         "label": "gradient consistency order", "table": "orders.md", "better": "higher",
-        "values": {s: got.get(e) for s, e in SCHEME_ESTIMATOR.items()}}}
+        "values": {s: got.get(estimator_of(s)) for s in _schemes()}}}
+
+
+def _schemes():
+    from meshless.hydro import SCHEMES
+    return list(SCHEMES)
 
 
 # ------------------------------------------------------------------ report and README sections
