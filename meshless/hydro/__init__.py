@@ -1,4 +1,4 @@
-"""Particle hydrodynamics: one engine, three method families (SWIFT-style schemes and hooks).
+"""Particle hydrodynamics: every method of the talk as a flavour of one engine (SWIFT-style).
 
 >>> from meshless import hydro, problems
 >>> list(hydro.SCHEMES)                   # the one scheme order (registration order)
@@ -7,24 +7,32 @@
 >>> res.state.rho.shape == (res.state.n,), res.steps > 0, res.t
 (True, True, 0.01)
 
-The engine files: :mod:`~meshless.hydro.state` (particle state), :mod:`~meshless.hydro.eos`
-(equations of state), :mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris &
-Monaghan 1997), :mod:`~meshless.hydro.external` (compiled external accelerations),
-:mod:`~meshless.hydro.pairkernels` (the shared numba pair primitives),
-:mod:`~meshless.hydro.pairlist` (pair lists and H), :mod:`~meshless.hydro.scheme` (the scheme
-protocol, :data:`SCHEMES`, :func:`register`, :func:`make`), :mod:`~meshless.hydro.stages`
-(the compiled stages of a KDK step), :mod:`~meshless.hydro.steploop` (the compiled driver),
-:mod:`~meshless.hydro.integrate` (the Simulation and ``advance_to``),
-:mod:`~meshless.hydro.checkpoint` (checkpoints, the problem fingerprint) and
-:mod:`~meshless.hydro.run` (the run driver).  The families, one folder each, register their
-schemes on import: :mod:`~meshless.hydro.sph` (the (Z, y) SPH family: ssph, ssph-ac, disph,
-ydisph, ve, spsph), :mod:`~meshless.hydro.mfm` (meshless finite mass) and
-:mod:`~meshless.hydro.efg` (Lagrangian element-free Galerkin).  Derivations: docs/hydro.md.
+>>> sim = hydro.Simulation(problems.get("gresho", dim=2, n=16), "mfm")
+>>> for t in (0.01, 0.02):
+...     _ = sim.advance_to(t)                # lands on t exactly; sim.log grows step by step
+>>> float(sim.t), sim.output_state().v.shape
+(0.02, (256, 2))
+
+The engine (files at the top): :mod:`~meshless.hydro.state` (particle state),
+:mod:`~meshless.hydro.eos` (ideal gas, stiffened gas, Tait; compiled),
+:mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris & Monaghan 1997),
+:mod:`~meshless.hydro.external` (compiled gravity and point mass),
+:mod:`~meshless.hydro.pairkernels` and :mod:`~meshless.hydro.pairlist` (pair primitives, the
+Verlet list and H), :mod:`~meshless.hydro.scheme` (the scheme protocol: hooks, flags, the
+``Evaluation`` record, ``register``, ``SCHEMES``), :mod:`~meshless.hydro.stages` (the compiled
+KDK stages), :mod:`~meshless.hydro.integrate` (``Simulation``: the Python step,
+``advance_to``), :mod:`~meshless.hydro.steploop` (the compiled driver),
+:mod:`~meshless.hydro.checkpoint`, :mod:`~meshless.hydro.run` (the run driver, CLI runner).
+The families, one folder each, register their schemes on import in this order:
+:mod:`~meshless.hydro.sph` (the (Z, y) SPH family: ssph, ssph-ac, disph, ydisph, ve, spsph),
+:mod:`~meshless.hydro.mfm` (meshless finite mass), :mod:`~meshless.hydro.efg` (element-free
+Galerkin).  Derivations: docs/hydro.md.
 """
+from meshless.errors import Breakdown, ConvergenceError, ConvergenceWarning
 from meshless.hydro.eos import IdealGas
-from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, Simulation
+from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, STEP_BUDGET, Context, Simulation
 from meshless.hydro.run import Result, run, run_cli
-from meshless.hydro.scheme import SCHEMES, Scheme, make, register
+from meshless.hydro.scheme import SCHEMES, Evaluation, Scheme, make, register
 from meshless.hydro.state import State
 from meshless.hydro.viscosity import Viscosity
 from meshless.hydro.sph.volume_element import ImplicitVolume, implicit_volume
@@ -32,5 +40,7 @@ from meshless.hydro.sph.volume_element import ImplicitVolume, implicit_volume
 # the flavours register themselves in SCHEMES when imported (this order is the scheme order)
 from meshless.hydro import sph, mfm, efg  # noqa: E402,F401
 
-__all__ = ["run", "run_cli", "Result", "SCHEMES", "Scheme", "State", "Simulation", "Viscosity",
-           "IdealGas", "implicit_volume", "ImplicitVolume", "DEFAULT_NEIGHBOURS"]
+__all__ = ["run", "run_cli", "Result", "SCHEMES", "Scheme", "Evaluation", "register", "make",
+           "State", "Simulation", "Context", "Viscosity", "IdealGas", "implicit_volume",
+           "ImplicitVolume", "DEFAULT_NEIGHBOURS", "STEP_BUDGET", "Breakdown",
+           "ConvergenceError", "ConvergenceWarning"]
