@@ -7,9 +7,9 @@ Cases: the 1D moving contact at density contrast 4 and 10, and the 2D square (st
 with Hopkins' bulk velocity), for every registered scheme.
 Tables: ``blip.csv`` (scheme, contrast, blip, width), ``square.csv`` (scheme, t, shape_error;
 static square), ``square_moving.csv`` (same columns, moving square) and ``failed.csv`` (the
-cases a scheme broke down on or refused, with the time, particle and quantity). Figures: p/p0 at the
-contacts, density and pressure maps of the square side by side at the final time, shape error
-vs time.
+cases a scheme broke down on or refused, with the time, particle and quantity). Figures: p/p0
+at the contacts, density and pressure maps of the square side by side at the final time, shape
+error vs time.
 """
 from __future__ import annotations
 
