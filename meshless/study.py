@@ -124,12 +124,29 @@ def studies_dir(directory=None):
     return pathlib.Path(meshless.__file__).resolve().parents[1] / "studies"
 
 
+_DESCRIPTIONS = {}   # (path, mtime_ns, size) -> description: parsing a study file costs ~25 ms
+
+
 def _description(path):
     """DESCRIPTION of a study file read without importing it (else its docstring's first line)."""
+    try:
+        st = path.stat()
+        key = (str(path), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None
+    if key is not None and key in _DESCRIPTIONS:
+        return _DESCRIPTIONS[key]
+    text = _parse_description(path)
+    if key is not None:
+        _DESCRIPTIONS[key] = text
+    return text
+
+
+def _parse_description(path):
     import ast
     try:
         tree = ast.parse(path.read_text(encoding="utf-8"))
-    except (OSError, SyntaxError) as exc:
+    except (OSError, SyntaxError, UnicodeDecodeError, ValueError) as exc:
         return f"(unreadable: {exc.__class__.__name__})"
     for node in tree.body:
         if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant)

@@ -551,3 +551,40 @@ def test_unreadable_tables_and_figures_are_left_out_with_a_warning(tmp_path, cap
     md = (out / "report.md").read_text()
     assert "### contact/ok" in md and "### contact/blip" not in md
     assert "<td>1</td>" in (out / "report.html").read_text()
+
+
+def _json_values():
+    from hypothesis import strategies as st
+    leaf = st.none() | st.booleans() | st.integers(-10, 10) | st.floats(allow_nan=False) \
+        | st.text(max_size=8) | st.sampled_from(["lower", "higher", "closer to 1", "t.md"])
+    return st.recursive(leaf, lambda kids: st.lists(kids, max_size=3)
+                        | st.dictionaries(st.sampled_from(["values", "label", "better", "table",
+                                                           "ssph", "mfm", "seconds", "studies",
+                                                           "contact_blip", "x"]), kids,
+                                          max_size=4), max_leaves=12)
+
+
+def test_any_json_in_headline_or_study_all_never_crashes(tmp_path_factory):
+    """Whatever JSON a headline.json or study_all.json holds, ``meshless report`` and the README
+    block are written (the malformed parts left out with warnings), never an exception."""
+    import warnings
+
+    from hypothesis import HealthCheck, given, settings
+
+    @settings(max_examples=60, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(head=_json_values(), rec=_json_values())
+    def check(head, rec):
+        out = tmp_path_factory.mktemp("fuzz") / "results"
+        (out / "contact").mkdir(parents=True)
+        (out / "contact" / "headline.json").write_text(json.dumps({"contact_blip": head,
+                                                                   "square_error": head}))
+        (out / "study_all.json").write_text(json.dumps(rec))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", report.ReportWarning)
+            md, html = report.write_report(out)
+            block = report.readme_block(out)
+        assert md.read_text().startswith("# meshless results") and "| method |" in block
+        assert html.read_text().rstrip().endswith("</html>")
+
+    check()

@@ -422,3 +422,17 @@ def test_pool_workers_know_the_schemes_registered_in_the_study_process(tmp_path,
     finally:
         hydro.SCHEMES.pop("plug-test", None)
         sys.modules.pop("plug_scheme_mod", None)
+
+
+def test_list_studies_survives_unreadable_files_and_caches(tmp_path):
+    """A study file that is not UTF-8 or holds a NUL byte is listed as unreadable (never a
+    crash); a description is re-read when its file changes."""
+    from meshless.study import list_studies
+    (tmp_path / "bin.py").write_bytes(b"\xff\xfe\x00junk")
+    (tmp_path / "nul.py").write_bytes(b"x = 1\x00\n")
+    (tmp_path / "ok.py").write_text('DESCRIPTION = "first"\n')
+    got = dict(list_studies(tmp_path))
+    assert got["bin"].startswith("(unreadable: ") and got["nul"].startswith("(unreadable: ")
+    assert got["ok"] == "first"
+    (tmp_path / "ok.py").write_text('DESCRIPTION = "second, longer"\n')
+    assert dict(list_studies(tmp_path))["ok"] == "second, longer"
