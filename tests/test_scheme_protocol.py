@@ -12,8 +12,9 @@ from meshless.hydro.sph import ZYScheme
 
 
 def test_schemes_filled_only_by_registration_in_one_order():
-    assert list(hydro.SCHEMES) == ["ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "efg",
-                                   "mfm"]
+    # the one scheme order of every table (the README's rows: mfm before efg)
+    assert list(hydro.SCHEMES) == ["ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm",
+                                   "efg"]
     assert hydro.SCHEMES is protocol.SCHEMES
     with pytest.raises(TypeError, match="not a Scheme subclass"):
         protocol.register(dict)
