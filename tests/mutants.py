@@ -207,6 +207,22 @@ MUTANTS = [
            "np.concatenate([wn, -0.5 * wn]), (rows, cols)",
            ("tests/test_efg_hydro.py",),
            "efg's SCNI face integral not shared by the two cells of a face (sum_K b_IK != 0)"),
+    # the report and the failure record (issue 18 item 7, issue 17 Deliver 5)
+    Mutant("report-best-closer-to-one-signed", "meshless/report.py",
+           '"closer to 1": lambda v: abs(v - 1.0)}',
+           '"closer to 1": lambda v: v - 1.0}',
+           ("tests/test_report.py::test_readme_report_reproduces_the_whole_results_block",),
+           "'closer to 1' ranks the signed distance: the smallest value is bold, not the nearest"),
+    Mutant("report-label-number-accepted", "meshless/report.py",
+           "if label is not None and not isinstance(label, str):",
+           "if label is not None and not isinstance(label, (str, int)):",
+           ("tests/test_report.py::test_malformed_headline_field_is_named_and_left_out",),
+           "a headline label that is a number passes the validation (and reaches the table)"),
+    Mutant("failure-record-sample-time-wins", "meshless/study.py",
+           'if rec.get("t_fail") is None and t is not None:',
+           "if t is not None:",
+           ("tests/test_study.py::test_failure_records_from_breakdown_attributes",),
+           "the sample time a study was heading for replaces the time the Breakdown carries"),
 ]
 
 
