@@ -19,6 +19,23 @@ A study is a Python file ``studies/NAME.py`` defining
     a relative cost estimate of one case: a pool or a cluster runs the cases in decreasing
     cost (the largest first, so no big case starts last and leaves the other workers idle),
     and the progress bar's ETA weighs finished cases by it. Default :func:`default_cost`.
+``report_section(out: pathlib.Path) -> str`` (optional)
+    the Markdown of the study's section of ``meshless report`` from its result folder (what
+    its tables and figures show, in its order; :func:`report_section` builds one from a list
+    of paragraphs, tables and figures); default ``report_section(out)``: every table, then
+    every figure. The report only gathers these (:mod:`meshless.report`).
+``README_SECTIONS = ((key, build), ...)`` (optional)
+    the study's sections of the README's results block: ``build(root) -> str | None`` makes
+    the section whose bold lead is ``key`` from the results folder ``root`` (it may read other
+    studies' folders), None when its inputs are not there; it reads CSVs with
+    :func:`read_table`, whose :class:`TableError` names the file and the field (the report
+    then keeps the section's current text, with a warning).
+
+**Failures are data.** A case whose run breaks down or is refused returns the record of
+:func:`failure_record` (``status`` "failed" or "unsupported", ``t_fail``, ``error``,
+``particle``, ``quantity``, from the attributes of :class:`meshless.errors.Breakdown`) beside
+its partial measurements, instead of raising; :func:`case_outcome` reads it back (and the
+older encodings of cached cases), :func:`status_text` is its one-line form for a table.
 
 :func:`run_study` hashes each case (sha1 of the canonical JSON of the study name, ``VERSION``
 and the params), skips cases whose ``out/NAME/cases/<hash>.json`` exists and matches the case
@@ -82,7 +99,9 @@ from meshless.io import atomic_write_text, to_jsonable
 __all__ = [
     "studies_dir", "list_studies", "load_study", "study_name", "case_hash", "run_study",
     "write_table", "write_index", "StudyRun", "check_writable", "default_cost", "study_status",
-    "CaseStatus", "format_status", "write_headline",
+    "CaseStatus", "format_status", "write_headline", "FAILURES", "failure_record",
+    "case_outcome", "status_text", "read_table", "TableError", "markdown_table", "scheme_order",
+    "report_section", "ReportWarning",
 ]
 
 ENV_STUDIES = "MESHLESS_STUDIES"
@@ -105,12 +124,29 @@ def studies_dir(directory=None):
     return pathlib.Path(meshless.__file__).resolve().parents[1] / "studies"
 
 
+_DESCRIPTIONS = {}   # (path, mtime_ns, size) -> description: parsing a study file costs ~25 ms
+
+
 def _description(path):
     """DESCRIPTION of a study file read without importing it (else its docstring's first line)."""
+    try:
+        st = path.stat()
+        key = (str(path), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None
+    if key is not None and key in _DESCRIPTIONS:
+        return _DESCRIPTIONS[key]
+    text = _parse_description(path)
+    if key is not None:
+        _DESCRIPTIONS[key] = text
+    return text
+
+
+def _parse_description(path):
     import ast
     try:
         tree = ast.parse(path.read_text(encoding="utf-8"))
-    except (OSError, SyntaxError) as exc:
+    except (OSError, SyntaxError, UnicodeDecodeError, ValueError) as exc:
         return f"(unreadable: {exc.__class__.__name__})"
     for node in tree.body:
         if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant)
@@ -333,14 +369,38 @@ def _watch_parent(parent_pid, ppid0, period):
             os._exit(1)
 
 
-def _worker_init(parent_pid, period=0.5):
-    """Pool initializer: a worker must not outlive the study process that started it.
+def user_scheme_modules():
+    """The modules (outside the package) that define the schemes registered in this process,
+    when the hydro engine is loaded: a pool worker imports them (:func:`_worker_init`), so a
+    scheme a user registered runs by name in the worker too. Schemes defined in ``__main__``
+    or inside a function cannot be re-imported and are left out."""
+    hydro = sys.modules.get("meshless.hydro")
+    if hydro is None or not hasattr(hydro, "SCHEMES"):
+        return ()
+    mods = {getattr(cls, "__module__", "") for cls in hydro.SCHEMES.values()}
+    return tuple(sorted(m for m in mods if m and m != "__main__"
+                        and m.split(".")[0] != "meshless"))
+
+
+def _import_plugins(modules):
+    import importlib
+    for m in modules:
+        try:
+            importlib.import_module(m)
+        except Exception:   # noqa: BLE001 - the case then fails naming the unknown scheme
+            pass
+
+
+def _worker_init(parent_pid, period=0.5, plugins=()):
+    """Pool initializer: a worker must not outlive the study process that started it, and it
+    knows the schemes registered there.
 
     A SIGKILLed study cannot shut its pool down, and its workers would otherwise wait forever
     on their call queue. On Linux ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` has the kernel send
     SIGTERM to the worker when its parent dies; everywhere, a daemon thread polls
     ``os.getppid()`` (re-parenting) and whether ``parent_pid`` still exists every ``period``
-    seconds and ends the worker with ``os._exit`` when the study is gone.
+    seconds and ends the worker with ``os._exit`` when the study is gone. ``plugins``: the
+    modules of :func:`user_scheme_modules`, imported so that their schemes register here too.
     """
     ppid0 = os.getppid()
     if sys.platform.startswith("linux"):
@@ -354,6 +414,7 @@ def _worker_init(parent_pid, period=0.5):
         os._exit(1)
     threading.Thread(target=_watch_parent, args=(parent_pid, ppid0, period), daemon=True,
                      name="meshless-parent-watch").start()
+    _import_plugins(plugins)
 
 
 def default_cost(params) -> float:
@@ -461,7 +522,7 @@ def _make_executor(workers, scheduler):
     # process already using GNU OpenMP"); spawned workers are still children of this process
     import multiprocessing
     return cf.ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
-                                  initargs=(os.getpid(),),
+                                  initargs=(os.getpid(), 0.5, user_scheme_modules()),
                                   mp_context=multiprocessing.get_context("spawn")), None
 
 
@@ -867,10 +928,340 @@ def write_index(out="results") -> pathlib.Path:
             continue
         lines += [f"## {d.name}", ""]
         for t in tables:
-            lines += [f"### {t.stem}", "", t.read_text().rstrip(), ""]
+            text, why = _read_text(t)
+            lines += [f"### {t.stem}", "", (text if text is not None else f"({why})").rstrip(), ""]
         if figures:
             lines += ["Figures: " + ", ".join(f"[{f.name}]({d.name}/{f.name})" for f in figures), ""]
     path = out / "index.md"
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
+
+
+# ------------------------------------------------------------------ failures as data
+
+def _failures():
+    import numpy as np
+    return (ValueError, ArithmeticError, np.linalg.LinAlgError)
+
+
+#: the errors a case records as its outcome instead of crashing: the engine's
+#: :class:`meshless.errors.Breakdown` (a ValueError), any other ValueError (a refusal, a metric
+#: refusing a NaN state), floating-point and linear-algebra errors
+FAILURES = _failures()
+
+#: the keys of a failed (or refused) case's record, besides ``status``
+FAILURE_KEYS = ("t_fail", "error", "particle", "quantity")
+_ERROR_CHARS = 2000
+
+
+def failure_record(exc, status="failed", t=None, where=None) -> dict:
+    """The one encoding of a case that did not run to its end, built from the exception.
+
+    Parameters
+    ----------
+    exc : BaseException
+        What the run raised.  A :class:`meshless.errors.Breakdown` gives its attributes
+        (``as_record()``: the time, the particle, the quantity); any other exception gives its
+        message and no particle or quantity.
+    status : ``"failed"`` (it broke down while running) or ``"unsupported"`` (the scheme
+        refused the problem at set-up, before any step).
+    t : float, optional
+        The time to record when the exception names none (the sample time a study was
+        heading for); ignored for ``"unsupported"``, whose ``t_fail`` is None.
+    where : str, optional
+        A prefix of the error text naming which run of a case failed (``"background run"``).
+
+    Returns
+    -------
+    dict
+        ``{"status", "t_fail", "error", "particle", "quantity"}``: ``error`` is
+        ``"Type: message"`` (at most 2000 characters), ``t_fail`` a float or None,
+        ``particle`` an int or None, ``quantity`` a string or None.
+
+    Examples
+    --------
+    >>> from meshless.errors import Breakdown
+    >>> exc = Breakdown("internal energy of particle 7 is -0.1", t=0.25, particle=7, quantity="u")
+    >>> rec = failure_record(exc)
+    >>> rec["status"], rec["t_fail"], rec["particle"], rec["quantity"]
+    ('failed', 0.25, 7, 'u')
+    >>> rec["error"]
+    'Breakdown: internal energy of particle 7 is -0.1'
+    >>> failure_record(ValueError("mfm needs a periodic box"), "unsupported")["t_fail"] is None
+    True
+    """
+    if status not in ("failed", "unsupported"):
+        raise ValueError(f"failure_record: status={status!r}; use 'failed' or 'unsupported'")
+    as_record = getattr(exc, "as_record", None)
+    if callable(as_record):
+        rec = dict(as_record())
+    else:
+        rec = {"error": f"{type(exc).__name__}: {exc}", "t_fail": None, "particle": None,
+               "quantity": None}
+    if rec.get("t_fail") is None and t is not None:
+        rec["t_fail"] = float(t)
+    if status == "unsupported":
+        rec["t_fail"] = None
+    err = str(rec.get("error") or type(exc).__name__)
+    if where:
+        err = f"{where}: {err}"
+    rec["error"] = err if len(err) <= _ERROR_CHARS else err[:_ERROR_CHARS - 3] + "..."
+    return {"status": status, **{k: rec.get(k) for k in FAILURE_KEYS}}
+
+
+def case_outcome(result) -> dict:
+    """``{"status", "t_fail", "error", "particle", "quantity"}`` of a case's result dict.
+
+    ``status`` is ``"ok"``, ``"failed"`` or ``"unsupported"``.  Reads the one encoding of
+    :func:`failure_record` and, for caches written before it, the older ones: a result with a
+    ``status`` but without ``particle`` / ``quantity`` (these read as None) and the
+    ``{"failed": message}`` of the contact and shocks studies (``t_fail`` None: the old record
+    kept no time).
+
+    Examples
+    --------
+    >>> case_outcome({"blip": 0.5})["status"]
+    'ok'
+    >>> case_outcome({"failed": "ValueError: u < 0"})["error"]
+    'ValueError: u < 0'
+    """
+    r = result if isinstance(result, dict) else {}
+    if "status" in r:
+        st = r["status"] if r["status"] in ("ok", "failed", "unsupported") else "failed"
+        return {"status": st, **{k: r.get(k) for k in FAILURE_KEYS}}
+    if "failed" in r:
+        return {"status": "failed", "t_fail": None, "error": str(r["failed"]), "particle": None,
+                "quantity": None}
+    return {"status": "ok", "t_fail": None, "error": None, "particle": None, "quantity": None}
+
+
+def status_text(result, width=110) -> str:
+    """The one-line status of a case for a table: ``ok``, ``failed at t = 0.31 (particle 12,
+    u): message`` or ``unsupported: message`` (the message cut to ``width`` characters).
+
+    Examples
+    --------
+    >>> status_text({"status": "failed", "t_fail": 0.3125, "error": "Breakdown: u < 0",
+    ...              "particle": 12, "quantity": "u"})
+    'failed at t = 0.312 (particle 12, u): Breakdown: u < 0'
+    >>> status_text({"status": "unsupported", "error": "ValueError: no"})
+    'unsupported: ValueError: no'
+    """
+    o = case_outcome(result)
+    if o["status"] == "ok":
+        return "ok"
+    msg = (o["error"] or "").splitlines()[0] if o["error"] else ""
+    msg = msg if len(msg) <= width else msg[:width - 3] + "..."
+    if o["status"] == "unsupported":
+        return f"unsupported: {msg}"
+    where = [f"particle {o['particle']}"] if o["particle"] is not None else []
+    where += [str(o["quantity"])] if o["quantity"] else []
+    head = "failed" + (f" at t = {o['t_fail']:.3g}" if isinstance(o["t_fail"], (int, float))
+                       and not isinstance(o["t_fail"], bool) else "")
+    return head + (f" ({', '.join(where)})" if where else "") + f": {msg}"
+
+
+# ------------------------------------------------------------------ reading tables back
+
+class TableError(ValueError):
+    """A results table (CSV) that cannot be used: unreadable, not text, a missing column or a
+    cell that is not a number where one is needed.  The message names the file and the field."""
+
+
+def read_table(path, columns=(), numeric=()):
+    """The rows of a CSV written by :func:`write_table`, validated.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    columns : the columns the caller reads (each must be in the header)
+    numeric : the columns whose cells must be numbers; they are returned as floats (an empty
+        cell, ``nan`` or ``inf`` as None)
+
+    Returns
+    -------
+    list of dict, or None when the file does not exist (the study has not been run).
+
+    Raises
+    ------
+    TableError
+        The file is unreadable or not UTF-8 text, has no header, lacks one of ``columns`` or
+        ``numeric``, or holds a non-numeric cell in a ``numeric`` column; the message names
+        the file, the column and the row.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "t.csv").write_text("scheme,l1\\nssph,0.5\\ndisph,\\n")
+    >>> read_table(d / "t.csv", ["scheme"], ["l1"])
+    [{'scheme': 'ssph', 'l1': 0.5}, {'scheme': 'disph', 'l1': None}]
+    >>> read_table(d / "t.csv", ["order"])
+    Traceback (most recent call last):
+    ...
+    meshless.study.TableError: ...t.csv: no column 'order' (its columns: scheme, l1)
+    """
+    import math
+    path = pathlib.Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise TableError(f"{path}: unreadable ({exc.strerror or type(exc).__name__})") from None
+    if b"\0" in raw:
+        raise TableError(f"{path}: a binary file, not a CSV table")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TableError(f"{path}: not UTF-8 text (byte {exc.start}); rewrite it with the "
+                         "study (meshless study NAME)") from None
+    try:
+        reader = csv.DictReader(_stdio.StringIO(text))
+        header = reader.fieldnames
+        rows = list(reader)
+    except csv.Error as exc:
+        raise TableError(f"{path}: not a CSV table ({exc})") from None
+    if not header:
+        raise TableError(f"{path}: empty, no header line")
+    for c in list(columns) + [c for c in numeric if c not in columns]:
+        if c not in header:
+            raise TableError(f"{path}: no column {c!r} (its columns: {', '.join(header)})")
+    out = []
+    for k, r in enumerate(rows, start=2):
+        if None in r:      # more cells than the header has columns
+            raise TableError(f"{path}, line {k}: {len(header) + len(r[None])} cells for "
+                             f"{len(header)} columns")
+        row = {key: ("" if v is None else v) for key, v in r.items()}
+        for c in numeric:
+            s = row[c].strip()
+            if s == "":
+                row[c] = None
+                continue
+            try:
+                v = float(s)
+            except ValueError:
+                raise TableError(f"{path}, line {k}: column {c!r} holds {s[:40]!r}, not a "
+                                 "number") from None
+            row[c] = v if math.isfinite(v) else None
+        out.append(row)
+    return out
+
+
+def markdown_table(header, rows) -> str:
+    """A pipe table from a header and rows of strings (cells with ``|`` escaped).
+
+    >>> print(markdown_table(["a", "b"], [["1", "x|y"]]))
+    | a | b |
+    |---|---|
+    | 1 | x\\|y |
+    """
+    esc = lambda c: str(c).replace("|", "\\|")   # noqa: E731
+    return "\n".join(["| " + " | ".join(esc(h) for h in header) + " |",
+                      "|" + "---|" * len(header)]
+                     + ["| " + " | ".join(esc(c) for c in r) + " |" for r in rows])
+
+
+def scheme_order(names) -> list:
+    """``names`` sorted in the one scheme order, ``meshless.hydro.SCHEMES`` (registration
+    order), other names after them alphabetically."""
+    from meshless.hydro import SCHEMES
+    order = {m: k for k, m in enumerate(SCHEMES)}
+    return sorted(names, key=lambda m: (order.get(m, len(order)), m))
+
+
+# ------------------------------------------------------------------ report sections
+
+class ReportWarning(UserWarning):
+    """A malformed input of the report (the message names the file and the field); the report
+    goes on without it (``meshless report`` prints each once)."""
+
+
+def _read_text(path):
+    """``(text, None)`` or ``(None, reason)`` of a UTF-8 text file."""
+    try:
+        raw = pathlib.Path(path).read_bytes()
+    except OSError as exc:
+        return None, f"{path}: unreadable ({exc.strerror or type(exc).__name__})"
+    if b"\0" in raw:
+        return None, f"{path}: a binary file, not text"
+    try:
+        return raw.decode("utf-8"), None
+    except UnicodeDecodeError as exc:
+        return None, f"{path}: not UTF-8 text (byte {exc.start})"
+
+
+def report_section(out, items=(), rest=True, warn=None) -> str:
+    """The Markdown body of a study's section of ``meshless report``, from its result folder.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The study's result folder (``results/NAME``).
+    items : sequence
+        What to show, in order: a string (a paragraph), ``("table", STEM, caption)`` (the
+        ``STEM.md`` table :func:`write_table` wrote, under a ``### NAME/STEM`` heading) or
+        ``("figure", FILE, caption)`` (a PNG of the folder).  Items whose file is absent are
+        left out (a partial run).
+    rest : bool
+        Append every other ``*.md`` table and ``*.png`` figure of the folder, alphabetically,
+        so nothing a study wrote is missing from the report.
+    warn : callable(str), optional
+        Called with a line naming each table file that is not readable text (it is skipped);
+        default: a :class:`ReportWarning`.
+
+    Returns
+    -------
+    str
+        Markdown: paragraphs, ``### NAME/STEM`` headings followed by the table text, and
+        ``![NAME/FILE](NAME/FILE)`` image lines (paths relative to the results root).
+    """
+    out = pathlib.Path(out)
+    name = out.name
+    lines, shown = [], set()
+    if warn is None:
+        import warnings
+
+        def warn(msg):
+            warnings.warn(msg, ReportWarning, stacklevel=4)
+
+    def table(stem, caption=None):
+        f = out / f"{stem}.md"
+        shown.add(f.name)
+        if not f.is_file():
+            return
+        text, why = _read_text(f)
+        if text is None:
+            if warn is not None:
+                warn(why + "; left out of the report")
+            return
+        lines.extend([f"### {name}/{stem}", ""] + ([caption, ""] if caption else [])
+                     + [text.rstrip(), ""])
+
+    def figure(fname, caption=None):
+        f = out / fname
+        shown.add(f.name)
+        if not f.is_file():
+            return
+        lines.extend([f"![{name}/{fname}]({name}/{fname})", ""]
+                     + ([f"*{caption}*", ""] if caption else []))
+
+    for it in items:
+        if isinstance(it, str):
+            lines.extend([it, ""])
+        elif it[0] == "table":
+            table(it[1], it[2] if len(it) > 2 else None)
+        elif it[0] == "figure":
+            figure(it[1], it[2] if len(it) > 2 else None)
+        else:
+            raise ValueError(f"report_section: item {it!r:.60}: use a string, ('table', STEM, "
+                             "caption) or ('figure', FILE, caption)")
+    if rest and out.is_dir():
+        for f in sorted(out.glob("*.md")):
+            if f.name not in shown:
+                table(f.stem)
+        for f in sorted(out.glob("*.png")):
+            if f.name not in shown:
+                figure(f.name)
+    return "\n".join(lines).rstrip() + "\n" if lines else ""

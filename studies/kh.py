@@ -34,6 +34,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = "McNally KH: M(t) of every scheme vs the pyro grid, density maps, growth ratio"
 VERSION = 1
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("kh_growth",)
 
 
 _flows = load_helper(__file__, "_flows")
@@ -95,7 +97,8 @@ def run_case(params: dict) -> dict:
                      "y": s["x"][:, 1].astype(np.float32),
                      "rho": s["rho"].astype(np.float32)})
     return {"t": r["t"], "M": [m["M"] for m in r["metrics"]], "status": r["status"],
-            "error": r["error"], "t_fail": r["t_fail"], "steps": r["steps"],
+            "error": r["error"], "t_fail": r["t_fail"], "particle": r["particle"],
+            "quantity": r["quantity"], "steps": r["steps"],
             "cpu_s": r["cpu_s"], "n_particles": prob.n_particles, "maps": maps,
             "options": opts}
 
@@ -111,11 +114,11 @@ def value_at(r, t):
 def grid_curves():
     """{resolution: reference dict} of the shipped / cached pyro references (missing ones left
     out; docs/problems-2d.md says how to make them)."""
-    from meshless.reference import grid
+    from meshless.problems import kh as kh_problem
     out = {}
     for n in (GRID_N, GRID_ALSO):
         try:
-            out[n] = grid.kh_reference(n, compute=False)
+            out[n] = kh_problem.grid_reference(n, compute=False)
         except ValueError:
             pass
     return out
@@ -181,7 +184,7 @@ def report(results, out, quick):
     if not grids:
         (out / "GRID_MISSING.txt").write_text(
             "No pyro KH reference found: install the extra (pip install -e \".[grid]\") and run "
-            "python -m meshless.reference.grid --resolution 128 192\n")
+            "python -m meshless.problems.kh --resolution 128 192\n")
     _figure_curves(results, grids, out)
     _figure_maps(results, grids, out)
 
@@ -265,3 +268,17 @@ def _figure_maps(results, grids, out):
             fig.colorbar(im, cax=cax, label="rho")
         fig.savefig(out / f"kh_maps_n{n}.png", dpi=90)
         plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    maps = [("figure", f.name, None) for f in sorted(out.glob("kh_maps_n*.png"))]
+    return section(out, [
+        "Kelvin-Helmholtz growth: the mode amplitude M(t) of every scheme against the pyro "
+        "grid reference; a scheme that breaks down keeps its curve to the last sample before "
+        "the failure, and its status says when and where it failed.",
+        ("table", "kh_M", "M at t = 1, 1.5, 2 and its ratio to the grid's, with each case's "
+                          "status."),
+        ("figure", "kh_M.png", "M(t) of every scheme and of the grid."), *maps,
+        ("table", "cost", None)])

@@ -48,6 +48,8 @@ from meshless.study import load_helper
 DESCRIPTION = ("Gresho convergence and E0 noise, Keplerian-disc shear noise and break-up time, "
                "for every scheme")
 VERSION = 1
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("e0_noise", "gresho_order")
 
 
 _flows = load_helper(__file__, "_flows")
@@ -130,6 +132,7 @@ def run_gresho(params):
     out = {"t": r["t"], "l1_vphi": [m["l1_vphi"] for m in r["metrics"]],
            "l1_vphi_particles": [m["l1_vphi_particles"] for m in r["metrics"]],
            "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
+           "particle": r["particle"], "quantity": r["quantity"],
            "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
            "options": opts}
     st = r["states"].get(float(params["t_end"]))
@@ -163,7 +166,8 @@ def run_shear(params):
     out = {"orbits": [t / P for t in r["t"]],
            **{k: [m.get(k) for m in r["metrics"]] for k in keys},
            "status": r["status"], "error": r["error"],
-           "t_fail": r["t_fail"], "orbit_fail": None if r["t_fail"] is None else r["t_fail"] / P,
+           "t_fail": r["t_fail"], "particle": r["particle"], "quantity": r["quantity"],
+           "orbit_fail": None if r["t_fail"] is None else r["t_fail"] / P,
            "steps": r["steps"], "cpu_s": r["cpu_s"], "n_particles": prob.n_particles,
            "options": opts, "orbit": P}
     if r["status"] == "unsupported":
@@ -457,3 +461,21 @@ def _figure_shear(shears, out):
         fig.colorbar(sc, cax=fig.add_axes((0.955, 0.25, 0.01, 0.5)), label="Sigma")
     fig.savefig(out / "shear_maps.png", dpi=90)
     plt.close(fig)
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    return section(out, [
+        "Particle noise: the Gresho vortex and the Keplerian shear disc, with the E0 "
+        "error of the kernel-gradient sum.",
+        ("table", "e0", "E0 mean and rms of both problems."),
+        ("table", "gresho", "Gresho: L1 of v_phi (binned and per particle) and E0, with each "
+                            "case's status."),
+        ("table", "gresho_order", "Gresho: the convergence order of L1(v_phi)."),
+        ("figure", "gresho_l1.png", None),
+        ("figure", "gresho_profiles.png", "v_phi(r) at the end."),
+        ("table", "shear", "Shear disc: break-up time, ring errors, E0 by orbit, status."),
+        ("figure", "shear_noise.png", None),
+        ("figure", "shear_maps.png", "Density maps by orbit."),
+        ("table", "cost", None)])

@@ -1,12 +1,16 @@
-"""Shock tubes: L1 error vs resolution for every (Z, y) SPH scheme, with the exact solution.
+"""Shock tubes: L1 error vs resolution for every registered scheme, with the exact solution.
 
-Sod (1978) and Toro (2009) test 3 in 1D (the full mode adds the 2D Sod tube) for ``ssph``,
-``ssph-ac``, ``disph``, ``ydisph`` and ``ve``; the L1 errors of rho, v and p against the exact
+Sod (1978) and Toro (2009) test 3 in 1D (the full mode adds the 2D Sod tube) for every scheme
+of ``meshless.hydro.SCHEMES`` (in that order); the L1 errors of rho, v and p against the exact
 Riemann solution (``meshless.reference.riemann``) over the particles away from the boundaries
 (``docs/problems.md``), fitted orders with h = 1/n, and profile figures with the exact solution
-drawn. Tables: ``l1.csv`` (scheme, problem, n, quantity, l1) and ``orders.csv`` (scheme,
-problem, quantity, order). Shock-capturing SPH is at best first order at discontinuities
-(REFERENCES.md): the orders measure how close each scheme comes.
+drawn; also the strong-shock table (Toro 3 at n = 400 per neighbour number, ydisph's alpha
+scan), a sound wave's convergence and the Noh implosion. Tables: ``l1.csv`` (scheme, problem,
+n, quantity, l1), ``orders.csv`` (scheme, problem, quantity, order, config, n_min, n_max),
+``strong.csv``, ``alpha.csv``, ``soundwave*.csv``, ``noh.csv`` and ``failed.csv`` (the cases a
+scheme broke down on or refused: status, t_fail, particle, quantity, error). Shock-capturing
+SPH is at best first order at discontinuities (REFERENCES.md): the orders measure how close
+each scheme comes.
 """
 from __future__ import annotations
 
@@ -18,6 +22,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = "Sod and Toro-3 shock tubes: L1 error vs N for every scheme, orders, profiles, strong-shock alpha table"
 VERSION = 2
+#: the headline questions this study answers (its headline.json; meshless.report)
+ANSWERS = ("strong_shock_l1",)
 
 _flows = load_helper(__file__, "_flows")
 #: every scheme of the engine, in table order (new schemes join by name; studies/_flows.py)
@@ -39,6 +45,9 @@ NOH_FULL = {1: (100, 200, 400), 2: (30, 60)}
 #: the failure row: schemes with their own support run at SPH's 1D neighbour number
 SPH_SUPPORT_FAILURES = {"efg": 8.0}
 QUANTITIES = ("rho", "v", "p")
+#: columns of ``failed.csv``: the case, then its record (meshless.study.failure_record)
+FAILED_COLUMNS = ["test", "problem", "dim", "n", "scheme", "neighbours", "alpha", "status",
+                  "t_fail", "particle", "quantity", "error"]
 #: (problem, dim) -> resolutions n (particles per tube in 1D, layers along x in 2D)
 SIZES_QUICK = {("sod", 1): (200, 400, 800, 1600), ("strong_shock", 1): (100, 200, 400)}
 SIZES_FULL = {("sod", 1): (200, 400, 800, 1600, 3200, 6400),
@@ -110,16 +119,16 @@ def cases(quick: bool) -> list[dict]:
 
 
 def run_problem(problem, scheme, kernel=None, neighbours=None, t_end=None):
-    """``meshless.hydro.run`` with only the options that are set (None: the engine default)."""
-    from meshless import hydro
-    kw = {"scheme": scheme, "progress": False}
+    """``meshless.hydro.run`` with only the options that are set (None: the engine default);
+    a failure raises ``_flows.CaseFailed`` carrying the case's record."""
+    kw = {}
     if kernel is not None:
         kw["kernel"] = kernel
     if neighbours is not None:
         kw["neighbours"] = neighbours
     if t_end is not None:
         kw["t_end"] = t_end
-    return hydro.run(problem, **kw)
+    return _flows.run(problem, scheme, **kw)
 
 
 def tube_profile(problem, state, t, max_points=4000):
@@ -156,11 +165,11 @@ def run_strong(params: dict) -> dict:
     density sum_j m_j W_ij (the two differ for DISPH: docs/hydro.md, "Strong shocks")."""
     import warnings
 
-    from meshless import hydro, neighbors, problems
+    from meshless import neighbors, problems
     from meshless.kernels import get as kernel
     prob = problems.get("strong_shock", dim=1, n=params["n"])
     warm_up(params["scheme"], 1)
-    kw = {"scheme": params["scheme"], "progress": False}
+    kw = {}
     if params.get("neighbours") is not None:
         kw["neighbours"] = params["neighbours"]
     if params.get("alpha") is not None:
@@ -168,7 +177,7 @@ def run_strong(params: dict) -> dict:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = hydro.run(prob, **kw)
+        res = _flows.run(prob, params["scheme"], **kw)
     cpu = time.perf_counter() - t0
     st = res.state
     pl = neighbors.pairs(st.x, st.H, box=prob.box, mode="gather")
@@ -184,11 +193,11 @@ def run_strong(params: dict) -> dict:
 
 def run_soundwave(params: dict) -> dict:
     """Sound wave (amplitude 1e-6, one period): L1(v)/A and L1(rho)/A at t = 1."""
-    from meshless import hydro, problems
+    from meshless import problems
     prob = problems.get("soundwave", dim=params["dim"], n=params["n"])
     warm_up(params["scheme"], params["dim"])
     t0 = time.perf_counter()
-    res = hydro.run(prob, scheme=params["scheme"], progress=False)
+    res = _flows.run(prob, params["scheme"])
     cpu = time.perf_counter() - t0
     m = prob.measure(res.state, prob.t_end)
     return {"l1_v_rel": m["l1_v_rel"], "l1_rho_rel": m["l1_rho_rel"], "steps": int(res.steps),
@@ -198,11 +207,11 @@ def run_soundwave(params: dict) -> dict:
 def run_noh(params: dict) -> dict:
     """Noh implosion: L1 errors in Spheral's window, post-shock mean density (exact 4 planar,
     16 cylindrical) and the wall-heating density at the centre."""
-    from meshless import hydro, problems
+    from meshless import problems
     prob = problems.get("noh", dim=params["dim"], n=params["n"])
     warm_up(params["scheme"], params["dim"])
     t0 = time.perf_counter()
-    res = hydro.run(prob, scheme=params["scheme"], progress=False)
+    res = _flows.run(prob, params["scheme"])
     cpu = time.perf_counter() - t0
     m = prob.measure(res.state, prob.t_end)
     return {"l1_rho": m["l1_rho"], "post_shock_rho": m["post_shock_rho"],
@@ -235,13 +244,16 @@ def soundwave_tables(results, out):
 
 
 def run_case(params: dict) -> dict:
-    """One case; a scheme that breaks down on it (a ValueError from the engine: negative
-    energy or volume, time-step collapse, ...) is a measured result, ``{"failed": message}``,
-    listed in ``failed.csv``, not a crashed case."""
+    """One case; a scheme that breaks down on it (the engine's Breakdown: negative energy or
+    volume, time-step collapse, ...) or refuses it at set-up is a measured result, the record
+    of :func:`meshless.study.failure_record` (``status`` "failed" or "unsupported", ``t_fail``,
+    ``error``, ``particle``, ``quantity``), listed in ``failed.csv``, not a crashed case."""
     try:
         return _run_case(params)
-    except ValueError as exc:
-        return {"failed": str(exc).splitlines()[0][:300]}
+    except _flows.CaseFailed as fail:
+        return fail.record
+    except _flows.FAILURES as exc:      # a measure refusing the final state
+        return _flows.failure_record(exc, "failed", t=params.get("t_end"))
 
 
 def _run_case(params: dict) -> dict:
@@ -328,15 +340,14 @@ def report(results, out, quick):
     figures."""
     import matplotlib.pyplot as plt
 
-    from meshless.study import write_headline, write_table
+    from meshless.study import case_outcome, write_headline, write_table
     out.mkdir(parents=True, exist_ok=True)
-    failed = [(p, r) for p, r in results if "failed" in r]
+    failed = [(p, case_outcome(r)) for p, r in results if case_outcome(r)["status"] != "ok"]
     write_table([{"test": p.get("test", "tube"), "problem": p["problem"], "dim": p["dim"],
                   "n": p["n"], "scheme": p["scheme"], "neighbours": p.get("neighbours"),
-                  "alpha": p.get("alpha"), "failed": r["failed"]} for p, r in failed],
-                out / "failed", ["test", "problem", "dim", "n", "scheme", "neighbours", "alpha",
-                                 "failed"])
-    results = [(p, r) for p, r in results if "failed" not in r]
+                  "alpha": p.get("alpha"), **o} for p, o in failed],
+                out / "failed", FAILED_COLUMNS)
+    results = [(p, r) for p, r in results if case_outcome(r)["status"] == "ok"]
     strong = [(p, r) for p, r in results if p.get("test") == "strong"]
     sound = [(p, r) for p, r in results if p.get("test") == "soundwave"]
     noh = [(p, r) for p, r in results if p.get("test") == "noh"]
@@ -432,3 +443,28 @@ def headline(strong) -> dict:
     return {"strong_shock_l1": {"label": f"strong-shock L1(rho), Toro 3, n = {STRONG_N}",
                                 "table": "strong.md", "better": "lower",
                                 "values": {s: vals.get(s) for s in SCHEMES}}}
+
+
+def report_section(out) -> str:
+    """This study's section of ``meshless report`` (the study protocol's hook)."""
+    from meshless.study import report_section as section
+    figs = [("figure", f.name, None) for f in sorted(out.glob("l1_*.png"))] \
+        + [("figure", f.name, None) for f in sorted(out.glob("profile_*.png"))]
+    return section(out, [
+        "Shock tubes against the exact Riemann solution: L1 errors away from the boundaries, "
+        "fitted orders with h = 1/n, the strong shock (Toro test 3) per neighbour number, a "
+        "sound wave's convergence and the Noh implosion.",
+        ("table", "orders", "Order of L1 against h per scheme, problem, quantity and "
+                            "configuration."),
+        ("table", "l1", "L1 errors at the engine's default configuration."), *figs,
+        ("table", "strong", "Toro test 3 at n = 400: the scheme's density maximum and the "
+                            "mass sum's, against 1.5x the exact 6 (a spike)."),
+        ("table", "alpha", "ydisph's y = p^alpha scan."),
+        ("table", "soundwave_orders", "Sound wave: the order of L1(v)/A."),
+        ("table", "soundwave", None),
+        ("table", "noh", "Noh implosion: L1, post-shock density against the exact one, the "
+                         "wall-heating density at the centre."),
+        ("table", "failed", "Cases a scheme broke down on (time, particle, quantity) or "
+                            "refused."),
+        ("table", "l1_configs", "L1 at every configuration."),
+        ("table", "cost", None)])
