@@ -6,7 +6,7 @@ Layers, lowest first (ARCHITECTURE: engine primitives < flavours < run < studies
 0. ground: geometry, kernels, progress, metrics, timestepping, io, errors
 1. point-set tools: neighbors, particles, estimators, mls
 2. references: reference.riemann, reference.fem, reference.acoustic
-3. engine primitives: hydro.state, eos, viscosity, pairkernels, pairlist, scheme
+3. engine primitives: hydro.state, eos, viscosity, pairkernels, pairlist, scheme, defaults
 4. families: hydro.sph, hydro.mfm, hydro.efg, problems, galerkin (none imports another)
 5. the engine and adapters: hydro.steploop, integrate, checkpoint, run, hydro (the package),
    reference.grid (the pyro adapter of the KH problem)
@@ -34,6 +34,7 @@ LAYERS = {
     "meshless.reference.acoustic": 2,
     "meshless.hydro.state": 3, "meshless.hydro.eos": 3, "meshless.hydro.viscosity": 3,
     "meshless.hydro.pairkernels": 3, "meshless.hydro.pairlist": 3, "meshless.hydro.scheme": 3,
+    "meshless.hydro.defaults": 3,
     "meshless.hydro.sph": 4, "meshless.hydro.mfm": 4, "meshless.hydro.efg": 4,
     "meshless.problems": 4, "meshless.galerkin": 4,
     "meshless.hydro": 5, "meshless.hydro.steploop": 5, "meshless.hydro.integrate": 5,

@@ -12,9 +12,12 @@ Modules: :mod:`~meshless.hydro.state` (particle state), :mod:`~meshless.hydro.eo
 :mod:`~meshless.hydro.scheme` (the scheme protocol and registry), :mod:`~meshless.hydro.mfm`,
 :mod:`~meshless.hydro.efg` (the other two families),
 :mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris & Monaghan 1997),
+:mod:`~meshless.hydro.defaults` (``hydro.defaults(scheme, dim)``: kernel, neighbours and
+viscosity per scheme and dimension, docs/defaults.md),
 :mod:`~meshless.hydro.integrate` (KDK leapfrog, adaptive H), :mod:`~meshless.hydro.run`
 (run loop, checkpoints, CLI).  Derivations: docs/hydro.md.
 """
+from meshless.hydro.defaults import defaults
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, Simulation
 from meshless.hydro.run import Result, run, run_cli
@@ -27,4 +30,4 @@ from meshless.hydro.sph.volume_element import ImplicitVolume, implicit_volume
 from meshless.hydro import sph, efg, mfm  # noqa: E402,F401
 
 __all__ = ["run", "run_cli", "Result", "SCHEMES", "Scheme", "State", "Simulation", "Viscosity",
-           "IdealGas", "implicit_volume", "ImplicitVolume", "DEFAULT_NEIGHBOURS"]
+           "IdealGas", "implicit_volume", "ImplicitVolume", "DEFAULT_NEIGHBOURS", "defaults"]

@@ -22,6 +22,7 @@ import numpy as np
 
 from meshless import kernels as _kernels
 from meshless.errors import Breakdown
+from meshless.hydro import defaults as _defaults
 from meshless.hydro import scheme as _schemes
 from meshless.hydro import steploop as _steploop
 from meshless.hydro.eos import IdealGas
@@ -138,10 +139,10 @@ class Simulation:
         With attributes ``box``, ``x``, ``v``, ``m``, ``u``, ``gamma`` and optionally ``fixed``,
         ``accel``, ``rho`` (nominal density for the first H guess), ``dim``.
     scheme : str or Scheme
-    kernel : str
-    neighbours : float, optional (default ``DEFAULT_NEIGHBOURS[dim]``)
+    kernel : str, optional (default :func:`meshless.hydro.defaults.defaults`)
+    neighbours : float, optional (default: the same table)
     cfl : float
-    av : None, dict or Viscosity
+    av : None (the same table), dict or Viscosity
     skin : float, relative Verlet-list margin (default ``DEFAULT_SKIN[dim]``)
     h_from : "number" (Zt = 1) or "mass" (Zt = m): the sum that defines H_i
     state : State, optional (restart: skip the initial evaluation setup)
@@ -168,12 +169,10 @@ class Simulation:
             raise ValueError(f"scheme {self.scheme.name!r} supports the ideal gas only, and this "
                              f"problem uses {type(self.eos).__name__}; use a scheme of the (Z, y) "
                              "family (ssph, disph, ydisph, ve, spsph, ...)")
-        kernel = self.scheme.default_kernel or "cubic" if kernel is None else kernel
-        kernel = _kernels.name_of(kernel, self.dim)       # a name or a kernels.get object
+        # what the caller leaves at None comes from the defaults table (hydro.defaults, issue 20)
+        kernel, neighbours, av = _defaults.resolve(self.scheme, self.dim, kernel, neighbours, av)
         self.kernel_name = kernel
         self.kid = _kernels.kernel_id(kernel)
-        if neighbours is None:
-            neighbours = (self.scheme.default_neighbours or DEFAULT_NEIGHBOURS)[self.dim]
         self.n_ngb = float(neighbours)
         n_self = self_count(self.kid, self.dim)
         if not (np.isfinite(self.n_ngb) and self.n_ngb > 1.05 * n_self):

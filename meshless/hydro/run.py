@@ -236,8 +236,10 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
     scheme : a name of ``SCHEMES`` or a Scheme object: the (Z, y) SPH family "ssph", "ssph-ac",
         "disph", "ydisph", "ve", "spsph" (docs/hydro.md, docs/methods/spsph.md); meshless finite
         mass "mfm" (docs/methods/mfm.md); element-free Galerkin "efg" (docs/methods/efg-hydro.md)
-    kernel : kernel name (``meshless.kernels``; default the scheme's, else "cubic")
-    neighbours : target neighbour number (default the scheme's, else 8 / 32 / 64 in 1D / 2D / 3D)
+    kernel : kernel name (``meshless.kernels``; default ``hydro.defaults(scheme, dim)``, the one
+        table of docs/defaults.md: the quintic for the SPH family, the scheme's own otherwise)
+    neighbours : target neighbour number (default: the same table; with a kernel named and no
+        neighbour number, the scheme's own or the cubic spline's 8 / 32 / 64 in 1D / 2D / 3D)
     t_end : end time (default ``problem.t_end``)
     snapshots : times at which to record the state (the step is shortened to land on them)
     progress : one-line progress display on stderr, updated about once a second
@@ -245,7 +247,8 @@ def run(problem, scheme="ssph", kernel=None, neighbours=None, t_end=None, snapsh
         ``checkpoint_every`` seconds of wall-clock time)
     restart : checkpoint file to continue from (same problem and settings)
     cfl : Courant factor, dt = cfl min_i [(H_i/2) / max_j v_sig,ij]
-    av : viscosity settings (None: alpha = 1, beta = 2; dict or Viscosity; False: off)
+    av : viscosity settings (None: the same table, the Morris & Monaghan switch for the SPH
+        family; dict or Viscosity; {} for constant alpha = 1, beta = 2; False: off)
     dt : fixed time step instead of the CFL one (tests of the integrator)
     max_steps : stop after this many steps in total (t may stay below t_end)
     skin : Verlet-list margin; h_from : "number" or "mass" (which sum fixes H)

@@ -1,0 +1,144 @@
+"""Defaults a practitioner would pick: one table of kernel, neighbour number and viscosity per
+scheme and per dimension (issue 20; the table, the measurements behind it and what each choice
+moved: docs/defaults.md).
+
+``defaults(scheme, dim)`` is what :class:`~meshless.hydro.integrate.Simulation` (and so
+``hydro.run``, ``meshless run`` and every study case that names no other setting) uses for each
+of ``kernel``, ``neighbours`` and ``av`` the caller leaves at None:
+
+* the SPH family (a scheme with an artificial viscosity and an adaptive H: the flags
+  ``uses_viscosity`` and ``adaptive_h``, so a scheme registered outside the package joins by
+  name) runs the quintic (M6) spline, the Morris & Monaghan (1997) time-dependent viscosity
+  (alpha from 0.1 to 1.5, with Rosswog et al. 2000's source factor) and, in 2D and 3D, the
+  Balsara (1995) shear limiter, as PHANTOM (Price et al. 2018, sec. 2.2.9), SWIFT and
+  GASOLINE2 (Wadsley, Keller & Quinn 2017) default to a time-dependent switch; neighbours
+  6 / 40 / 113 in 1D / 2D / 3D (H = 3 dx in 1D: PHANTOM's h = 1.0 (m/rho)^(1/d) for M6;
+  40 in 2D: the studies' measured ``flow`` setting; 3D: h = 1.0 (m/rho)^(1/3), not measured);
+* ``ve`` in 1D keeps the cubic spline at 8 neighbours with constant alpha = 1: its implicit
+  volume K V = 1 at the quintic's H = 3 dx breaks down on Toro's test 3 (negative Z) with the
+  switch (docs/defaults.md);
+* every other scheme (mfm: a Riemann solver, no viscosity; efg: its own support and edge
+  viscosity) keeps its own ``default_kernel`` / ``default_neighbours`` and the constant
+  viscosity of :class:`~meshless.hydro.viscosity.Viscosity` (efg's limiter is its own).
+
+A kernel named by the caller without a neighbour number gets the neighbour number that goes
+with that kernel: the table's when it is the table's kernel, else the scheme's own or the
+engine's cubic-spline numbers :data:`ENGINE_NEIGHBOURS` (8 / 32 / 64), so ``kernel="cubic"``
+alone still means the classic cubic configuration.
+"""
+from __future__ import annotations
+
+from meshless import kernels as _kernels
+
+__all__ = ["defaults", "resolve", "SPH_FAMILY", "PER_SCHEME", "ENGINE_NEIGHBOURS", "table"]
+
+#: the engine's neighbour numbers for the cubic spline (H = 4 dx in 1D; the pre-issue-20 default)
+ENGINE_NEIGHBOURS = {1: 8.0, 2: 32.0, 3: 64.0}
+
+#: the SPH family's defaults per dimension (module docstring; docs/defaults.md)
+SPH_FAMILY = {
+    1: {"kernel": "quintic", "neighbours": 6.0, "av": {"switch": "mm97"}},
+    2: {"kernel": "quintic", "neighbours": 40.0, "av": {"switch": "mm97", "balsara": True}},
+    3: {"kernel": "quintic", "neighbours": 113.0, "av": {"switch": "mm97", "balsara": True}},
+}
+
+#: per-scheme exceptions to :data:`SPH_FAMILY`: {name: {dim: settings}}
+PER_SCHEME = {
+    "ve": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {}}},
+}
+
+
+def _flags(scheme):
+    """(name, class-like object with the scheme flags) of a name, a Scheme class or object."""
+    from meshless.hydro.scheme import SCHEMES, Scheme
+    if isinstance(scheme, str):
+        try:
+            return scheme, SCHEMES[scheme]
+        except KeyError:
+            raise ValueError(f"unknown scheme {scheme!r}; choose one of "
+                             f"{', '.join(SCHEMES) or '(none registered: import meshless.hydro)'}"
+                             ) from None
+    if isinstance(scheme, Scheme) or (isinstance(scheme, type) and issubclass(scheme, Scheme)):
+        return scheme.name, scheme
+    raise ValueError(f"scheme={scheme!r}: give a scheme name (meshless.hydro.SCHEMES) or a Scheme")
+
+
+def defaults(scheme, dim) -> dict:
+    """The default ``kernel``, ``neighbours`` and ``av`` of ``scheme`` in ``dim`` dimensions.
+
+    Parameters
+    ----------
+    scheme : str, Scheme class or Scheme object
+    dim : 1, 2 or 3
+
+    Returns
+    -------
+    dict
+        ``kernel`` (name), ``neighbours`` (float), ``av`` (dict of
+        :class:`~meshless.hydro.viscosity.Viscosity` fields; {} = constant alpha = 1, beta = 2)
+        and ``source``: "sph-family", "scheme" (a per-scheme entry of :data:`PER_SCHEME`) or
+        "own" (the scheme's own defaults; the engine's where it has none).
+
+    Examples
+    --------
+    >>> from meshless import hydro
+    >>> hydro.defaults("ssph", 2)["kernel"], hydro.defaults("ssph", 2)["neighbours"]
+    ('quintic', 40.0)
+    >>> hydro.defaults("mfm", 2)["neighbours"]
+    20.0
+    """
+    if dim not in (1, 2, 3) or isinstance(dim, bool):
+        raise ValueError(f"dim={dim!r} must be 1, 2 or 3")
+    name, cls = _flags(scheme)
+    own = PER_SCHEME.get(name, {}).get(dim)
+    if own is not None:
+        return {**_copy(own), "source": "scheme"}
+    if getattr(cls, "uses_viscosity", True) and getattr(cls, "adaptive_h", True):
+        return {**_copy(SPH_FAMILY[dim]), "source": "sph-family"}
+    kernel = getattr(cls, "default_kernel", None) or "cubic"
+    nn = (getattr(cls, "default_neighbours", None) or ENGINE_NEIGHBOURS)[dim]
+    return {"kernel": kernel, "neighbours": float(nn), "av": {}, "source": "own"}
+
+
+def _copy(d):
+    return {k: (dict(v) if isinstance(v, dict) else v) for k, v in d.items()}
+
+
+def resolve(scheme, dim, kernel=None, neighbours=None, av=None):
+    """Fill what the caller left at None from :func:`defaults` (module docstring).
+
+    Returns
+    -------
+    (kernel name, neighbours, av): ``av`` is the caller's (a dict, Viscosity, False, ...)
+    when given, else the table's dict.
+    """
+    d = defaults(scheme, dim)
+    kname = d["kernel"] if kernel is None else _kernels.name_of(kernel, dim)
+    if neighbours is None:
+        if kname == d["kernel"]:
+            neighbours = d["neighbours"]
+        else:
+            _, cls = _flags(scheme)
+            neighbours = (getattr(cls, "default_neighbours", None) or ENGINE_NEIGHBOURS)[dim]
+    return kname, neighbours, (d["av"] if av is None else av)
+
+
+def table(schemes, dims=(1, 2, 3)) -> list:
+    """Rows (scheme, dim, kernel, neighbours, viscosity) of the defaults, for docs and tests."""
+    rows = []
+    for s in schemes:
+        for dim in dims:
+            d = defaults(s, dim)
+            av = d["av"]
+            _, cls = _flags(s)
+            if not getattr(cls, "uses_viscosity", True):
+                visc = "none (the Riemann solver dissipates)"
+            elif not getattr(cls, "adaptive_h", True):
+                visc = "its own (constant alpha = 1, beta = 2 on its edges)"
+            elif av.get("switch"):
+                visc = f"{av['switch']} switch" + (" x Balsara" if av.get("balsara") else "")
+            else:
+                visc = "constant alpha = 1, beta = 2"
+            rows.append({"scheme": _flags(s)[0], "dim": dim, "kernel": d["kernel"],
+                         "neighbours": d["neighbours"], "viscosity": visc, "source": d["source"]})
+    return rows
