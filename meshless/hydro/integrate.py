@@ -22,7 +22,7 @@ import numpy as np
 
 from meshless import kernels as _kernels
 from meshless.errors import Breakdown
-from meshless.hydro import defaults as _defaults
+from meshless.hydro.defaults import resolve as _resolve_defaults
 from meshless.hydro import scheme as _schemes
 from meshless.hydro import steploop as _steploop
 from meshless.hydro.eos import IdealGas
@@ -170,7 +170,7 @@ class Simulation:
                              f"problem uses {type(self.eos).__name__}; use a scheme of the (Z, y) "
                              "family (ssph, disph, ydisph, ve, spsph, ...)")
         # what the caller leaves at None comes from the defaults table (hydro.defaults, issue 20)
-        kernel, neighbours, av = _defaults.resolve(self.scheme, self.dim, kernel, neighbours, av)
+        kernel, neighbours, av = _resolve_defaults(self.scheme, self.dim, kernel, neighbours, av)
         self.kernel_name = kernel
         self.kid = _kernels.kernel_id(kernel)
         self.n_ngb = float(neighbours)
