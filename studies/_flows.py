@@ -10,18 +10,21 @@
 * :func:`status_text`: the one-line status of a case for the tables;
 * :func:`warm_up`: compile a scheme once per worker before a case is timed.
 
-Settings (docs/studies-2d.md, "Settings"):
+Settings (docs/studies-2d.md, "Settings"; the defaults table: docs/defaults.md):
 
-``flow``
-    the schemes with an artificial viscosity and an adaptive H (``uses_viscosity`` and
-    ``adaptive_h``: the SPH family) run with the Morris & Monaghan (1997) viscosity switch times
-    the Balsara (1995) factor, the quintic spline and 40 neighbours (``FLOW_SPH``): constant
-    alpha = 1 damps a shear layer and the Gresho vortex far below the grid's, and the cubic
-    spline at 32 neighbours pairs in a shear flow (measured, docs/studies-2d.md). Every other
-    scheme (mfm: a Riemann solver and no viscosity; efg: its own support, an edge viscosity
-    without switch) runs its defaults.
 ``default``
-    the engine's defaults for everyone (alpha = 1, beta = 2, cubic spline, 32 neighbours in 2D).
+    the library defaults for everyone (``hydro.defaults(scheme, dim)``, nothing passed): the SPH
+    family (``uses_viscosity`` and ``adaptive_h``) with the Morris & Monaghan (1997) switch (x the
+    Balsara (1995) factor in 2D/3D) and the quintic spline at 6 / 40 / 113 neighbours; mfm and
+    efg their own. The main setting of every study since issue 20.
+``classic``
+    the engine's defaults before issue 20 for the SPH family (constant alpha = 1, beta = 2, the
+    cubic spline at 8 / 32 / 64 neighbours: ``{"kernel": "cubic", "av": {}}``), the defaults for
+    everyone else; the comparison row that shows what a constant alpha does to a shear flow.
+``flow``
+    the settings the 2D studies measured and used before issue 20 (``FLOW_SPH``: switch x
+    Balsara, quintic, 40 neighbours, in every dimension), kept by name; in 2D identical to
+    ``default``.
 ``inviscid``
     the viscosity off (``av=False``) for every scheme that uses one, defaults otherwise (the
     linear acoustics of the acoustic study).
@@ -42,7 +45,9 @@ import numpy as np
 ORDER = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
 #: the SPH family's ``flow`` settings (module docstring)
 FLOW_SPH = {"kernel": "quintic", "neighbours": 40, "av": {"switch": "mm97", "balsara": True}}
-SETTINGS = ("flow", "default", "inviscid")
+#: the SPH family's ``classic`` settings (the engine defaults before issue 20)
+CLASSIC_SPH = {"kernel": "cubic", "av": {}}
+SETTINGS = ("default", "classic", "flow", "inviscid")
 #: errors a run can end with (the engine raises ValueError naming the particle and the fix)
 FAILURES = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 
@@ -85,7 +90,8 @@ def run_options(scheme, settings):
     if settings == "inviscid":
         return {"av": False} if cls.uses_viscosity else {}
     if cls.adaptive_h and cls.uses_viscosity:
-        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in FLOW_SPH.items()}
+        table = FLOW_SPH if settings == "flow" else CLASSIC_SPH
+        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}
     return {}
 
 

@@ -16,21 +16,22 @@ down as p -> 0 (issue 8). Measured here as spurious motion of a state that must 
   at the surface; full mode adds the Tait equation): max and rms |v|/c0, the top row's
   displacement (in spacings) and the pressure error of the top 4 rows.
 
-Settings: ``flow`` (studies/_flows.py: the SPH family with the Morris & Monaghan switch and the
-Balsara factor, quintic spline, 40 neighbours; mfm and efg at their defaults) and the engine
-``default`` (constant alpha = 1, cubic, 32 neighbours) at ratio 10 (quick; full: 10 and 100 and
+Settings: ``default`` (the library defaults, docs/defaults.md: the SPH family with the Morris &
+Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the former ``flow``
+settings; mfm and efg their own) and ``classic`` (the engine defaults before issue 20: constant
+alpha = 1, cubic, 32 neighbours) at ratio 10 (quick; full: 10 and 100 and
 the free surface). **Unsupported schemes are rows, not crashes** (choice): every case runs,
 and a scheme that refuses the problem at set-up (mfm: "supports the ideal gas only" for the
 stiffened gas; efg: a box periodic on every axis and no fixed particles) is recorded with
 status "unsupported: <its message>"; one that breaks down while running as "failed at t = ...".
 
-Tables: ``air_water.md`` (one scheme per row: v_rms/c_s at t = 1 at every ratio, ``flow``
+Tables: ``air_water.md`` (one scheme per row: v_rms/c_s at t = 1 at every ratio, ``default``
 settings, with the status), ``air_water_all.md`` (every case: per-layer v_rms/c_s, max over t,
 interface displacement, interface pressure error), ``free_surface.md``, ``cost.md``.
 Figures: ``air_water_vrms.png`` (v_rms/c_s(t) per ratio and settings), ``air_water_maps.png``
 (particles near the interface at t = 1, ratio 10, coloured by |v|/c_s), ``free_surface.png``
 (max |v|/c0 (t) and the top rows at t = 1). Headline ``air_water_vrms`` = v_rms/c_s at t = 1,
-ratio 10, ``flow`` settings (lower is better).
+ratio 10, ``default`` settings (lower is better).
 """
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ VERSION = 1
 
 _flows = load_helper(__file__, "_flows")
 SCHEMES = _flows.schemes()
-SETTINGS_MAIN, SETTINGS_EXTRA = "flow", "default"
+SETTINGS_MAIN, SETTINGS_EXTRA = "default", "classic"
 N_QUICK, N_FULL = 32, 64
 RATIOS_QUICK, RATIOS_FULL = (10.0, 100.0), (1.0, 10.0, 100.0, 1000.0)
 #: ratios also run with the engine defaults
@@ -232,7 +233,7 @@ def free_surface_rows(results):
 
 
 def headline(air):
-    """``air_water_vrms``: v_rms/c_s at t_end, ratio HEADLINE_RATIO, flow settings."""
+    """``air_water_vrms``: v_rms/c_s at t_end, ratio HEADLINE_RATIO, default settings."""
     vals = {p["scheme"]: final(r, "mach_rms") for p, r in air
             if p["settings"] == SETTINGS_MAIN and p["ratio"] == HEADLINE_RATIO}
     return {"air_water_vrms": {"label": f"air/water v_rms/c_s (ratio {HEADLINE_RATIO:g})",

@@ -7,13 +7,14 @@ converges on a grid: the shipped pyro runs at 128^2 and 192^2 cells agree within
 t = 1.5 (``meshless.reference.grid``). The study compares every scheme of
 ``meshless.hydro.SCHEMES`` with the 192^2 grid curve (``GRID_N``; 128^2 drawn too).
 
-**Settings** (``SETTINGS``; docs/studies-2d.md): ``flow`` (the study's main setting) gives the
-schemes with an artificial viscosity and an adaptive H (the SPH family) the Morris & Monaghan
-(1997) switch with the Balsara (1995) factor, the quintic spline and 40 neighbours (GIZMO's KH
-neighbour number, ../shared/REFERENCES.md); mfm (Riemann solver, no viscosity) and efg (its own
-support; its edge viscosity has no switch, and with the Balsara factor alone it breaks down at
-t = 1.2 at n = 48) keep their defaults. ``default`` is the engine's default for everyone
-(constant alpha = 1, cubic spline, 32 neighbours), which damps the shear layer: full mode only.
+**Settings** (``SETTINGS``; docs/studies-2d.md, docs/defaults.md): ``default`` (the study's main
+setting, the library defaults) gives the schemes with an artificial viscosity and an adaptive H
+(the SPH family) the Morris & Monaghan (1997) switch with the Balsara (1995) factor, the quintic
+spline and 40 neighbours (GIZMO's KH neighbour number, ../shared/REFERENCES.md; the former
+``flow`` settings); mfm (Riemann solver, no viscosity) and efg (its own support; its edge
+viscosity has no switch, and with the Balsara factor alone it breaks down at t = 1.2 at n = 48)
+keep their own. ``classic`` is the engine's default before issue 20 (constant alpha = 1, cubic
+spline, 32 neighbours), which damps the shear layer: full mode only.
 
 Cases: every scheme at n = 48 to t = 1.5 (quick; ``SIZES_QUICK``) or n = 64 and 128 to t = 2
 with the ``default`` settings at 64 too (full). M is measured every ``DT_SAMPLE`` (the run lands
@@ -22,7 +23,7 @@ down keeps its curve up to the last sample before the failure and is reported as
 Tables: ``kh_M.md`` (M at t = 1, 1.5, 2 and the ratio to the grid, status), ``cost.md``.
 Figures: ``kh_M.png`` (M(t) of every scheme with the grid's), ``kh_maps_n<N>.png`` (density
 maps at t = 1, 1.5, 2 beside the grid's). Headline ``kh_growth`` = M(1) / M_grid(1) at the
-largest n of the ``flow`` settings (closer to 1 is better).
+largest n of the ``default`` settings (closer to 1 is better).
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ SCHEMES = _flows.schemes()
 SIZES_QUICK, T_QUICK = (48,), 1.5
 SIZES_FULL, T_FULL = (64, 128), 2.0
 #: settings run at every size / only at the smallest full size (studies/_flows.py)
-SETTINGS_MAIN, SETTINGS_EXTRA = "flow", "default"
+SETTINGS_MAIN, SETTINGS_EXTRA = "default", "classic"
 DT_SAMPLE = 0.05
 MAP_TIMES = (1.0, 1.5, 2.0)
 TABLE_TIMES = (1.0, 1.5, 2.0)
@@ -55,7 +56,7 @@ _COST = {"ydisph": 4.0, "efg": 2.5, "mfm": 1.5}
 
 # ------------------------------------------------------------------ the study
 def cases(quick: bool) -> list[dict]:
-    """Every scheme at each size with the ``flow`` settings; full mode adds ``default`` at the
+    """Every scheme at each size with the ``default`` settings; full mode adds ``classic`` at the
     smallest size."""
     sizes, t_end = (SIZES_QUICK, T_QUICK) if quick else (SIZES_FULL, T_FULL)
     out = [{"scheme": s, "n": int(n), "t_end": float(t_end), "settings": SETTINGS_MAIN}
@@ -146,7 +147,7 @@ def table_rows(results, grids):
 
 
 def headline(results, grids):
-    """``kh_growth``: M(HEADLINE_T) / M_grid(HEADLINE_T), t = 1, at the largest n of the flow settings."""
+    """``kh_growth``: M(HEADLINE_T) / M_grid(HEADLINE_T), t = 1, at the largest n of the default settings."""
     g = grids.get(GRID_N)
     main = [(p, r) for p, r in results if p["settings"] == SETTINGS_MAIN]
     n_max = max((p["n"] for p, _ in main), default=None)

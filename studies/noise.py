@@ -22,9 +22,10 @@ problem". Measured here:
   (:func:`meshless.problems.shear.break_up_time`: l1_v_ring > 0.01 or l1_sigma_ring > 0.25; a
   run that breaks down before crossing a threshold counts as broken when it stops).
 
-Settings: ``flow`` (studies/_flows.py: the SPH family with the Morris & Monaghan switch and the
-Balsara factor, quintic spline, 40 neighbours; mfm and efg at their defaults); the full mode
-adds the engine ``default`` settings (constant alpha = 1, cubic, 32) for the Gresho vortex at
+Settings: ``default`` (the library defaults, docs/defaults.md: the SPH family with the Morris &
+Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the former ``flow``
+settings; mfm and efg their own); the full mode adds ``classic`` (the engine defaults before
+issue 20: constant alpha = 1, cubic, 32) for the Gresho vortex at
 32^2 and 64^2 and the disc at n = 64 to 2 orbits. Schemes that refuse a problem (efg has no
 MLS support for the empty corners of the disc's box) or break down are rows with their status.
 
@@ -34,7 +35,7 @@ l1_v_ring, E0 at 0.25 / 0.5 / 1 orbit, status), ``e0.md`` (E0 mean and rms of bo
 ``cost.md``. Figures: ``gresho_l1.png`` (L1 vs n), ``gresho_profiles.png`` (v_phi(r) at t = 1,
 largest n), ``gresho_l1_t.png``, ``shear_noise.png`` (dispersion, l1_v_ring, E0 vs orbits),
 ``shear_maps.png`` (the disc at 0.5 and 1 orbit). Headlines: ``gresho_order`` (order of the
-binned L1, ``flow`` settings; higher is better) and ``e0_noise`` (mean |E0| of the Gresho
+binned L1, ``default`` settings; higher is better) and ``e0_noise`` (mean |E0| of the Gresho
 particles, r < 0.4, at t = 1 and n = 32: in both modes; lower is better).
 """
 from __future__ import annotations
@@ -52,7 +53,7 @@ VERSION = 1
 
 _flows = load_helper(__file__, "_flows")
 SCHEMES = _flows.schemes()
-SETTINGS_MAIN, SETTINGS_EXTRA = "flow", "default"
+SETTINGS_MAIN, SETTINGS_EXTRA = "default", "classic"
 GRESHO_QUICK, GRESHO_FULL = (16, 24, 32), (32, 64, 128)
 #: full-mode sizes of the ``default`` settings
 GRESHO_EXTRA = (32, 64)
@@ -73,7 +74,7 @@ _COST = {"ydisph": 4.0, "efg": 2.5, "mfm": 1.5}
 
 
 def cases(quick: bool) -> list[dict]:
-    """Gresho at three sizes and the disc, every scheme (``flow``; full: ``default`` too)."""
+    """Gresho at three sizes and the disc, every scheme (``default``; full: ``classic`` too)."""
     out = []
     sizes = GRESHO_QUICK if quick else GRESHO_FULL
     runs = [(SETTINGS_MAIN, n) for n in sizes]
@@ -282,7 +283,7 @@ def e0_rows(gres, shears):
 
 
 def headline(gres):
-    """``gresho_order`` (flow settings) and ``e0_noise`` (Gresho, n = E0_N, t = 1)."""
+    """``gresho_order`` (default settings) and ``e0_noise`` (Gresho, n = E0_N, t = 1)."""
     orders = {row["scheme"]: row["order"] for row in order_rows(
         [(p, r) for p, r in gres if p["settings"] == SETTINGS_MAIN])}
     sizes = sorted({p["n"] for p, _ in gres if p["settings"] == SETTINGS_MAIN})

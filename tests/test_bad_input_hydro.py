@@ -66,8 +66,8 @@ def test_scalar_energy_is_broadcast(scheme):
 def test_neighbour_number_below_the_self_count(scheme):
     # the cubic spline alone counts 2.67 in 1D: 2 neighbours can never be reached
     with pytest.raises(ValueError, match=r"neighbours=2.*self-count 2.67 in 1D"):
-        hydro.run(problems.get("sod", n=50), scheme=scheme, neighbours=2, t_end=0.01,
-                  progress=False)
+        hydro.run(problems.get("sod", n=50), scheme=scheme, kernel="cubic", neighbours=2,
+                  t_end=0.01, progress=False)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)

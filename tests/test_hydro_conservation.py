@@ -32,6 +32,7 @@ def options(scheme, dim):
     kw = {"tol": 1e-12} if scheme == "ydisph" else {}
     if SCHEMES[scheme].adaptive_h:
         kw["neighbours"] = CASES[dim]["neighbours"]
+        kw["kernel"] = "cubic"          # the test's configuration, not the library default
     return kw
 
 

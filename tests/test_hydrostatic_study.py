@@ -1,12 +1,14 @@
 """Must show (issue 8): air on water at rest, ratio 10, and the free surface, every scheme.
 
-* v_rms / c_s at t = 1 (n = 32, ``flow`` settings, the hydrostatic study's quick size) per
+* v_rms / c_s at t = 1 (n = 32, ``flow`` settings = the library defaults in 2D, the hydrostatic
+  study's quick size) per
   scheme pinned within 10%; the talk's claim ("DISPH and SPSPH: large error at the interface")
   tested as measured: it does not hold here, standard SPH is the one with the large error
   (ssph > 30 x disph and > 30 x spsph in v_rms/c_s; ssph's interface rows move by ~0.85
   spacings and its interface pressure error is ~0.2, disph's and spsph's < 0.005 and < 0.002);
   mfm is the quietest; efg refuses walls (a row "unsupported", not a crash);
-* with the engine's default settings (constant alpha = 1, cubic spline, 32 neighbours) DISPH's
+* with the ``classic`` settings (the engine defaults before issue 20: constant alpha = 1, cubic
+  spline, 32 neighbours) DISPH's
   and SPSPH's light upper layer goes unstable after t ~ 0.6 (slow: v_rms/c_s at t = 1 of the same
   order as ssph's, its amplitude seeded by round-off: the test builds an ensemble of ten
   ulp-perturbed starts and pins only what is robust in it);
@@ -90,8 +92,10 @@ ULP_SEEDS = tuple(range(10))
 
 
 @pytest.mark.slow
-def test_air_water_default_settings_upper_layer_unstable():
-    """The default settings: quiet until t ~ 0.55, then an instability seeded by round-off.
+def test_air_water_classic_settings_upper_layer_unstable():
+    """The classic settings (the engine defaults before issue 20; the library defaults, = the
+    ``flow`` settings in 2D, are quiet): quiet until t ~ 0.55, then an instability seeded by
+    round-off.
 
     Its amplitude at t = 1 is set by the round-off that seeds it: another machine (another
     instruction set, so other generated code) or a start moved by one ulp moves it by tens of
@@ -112,12 +116,12 @@ def test_air_water_default_settings_upper_layer_unstable():
     whatever NUMBA_NUM_THREADS says; the exact lattice start (seed None) is a special
     symmetric case (spsph 0.0069 there) and is not part of the ensemble.
     """
-    runs = {s: [air(s, settings="default", ulp_seed=k) for k in ULP_SEEDS]
+    runs = {s: [air(s, settings="classic", ulp_seed=k) for k in ULP_SEEDS]
             for s in ("ssph", "disph", "spsph")}
     for s, rs in runs.items():
         assert all(r["status"] == "ok" and r["t"][-1] == 1.0 for r in rs), s
     med = {s: float(np.median([r["mach_rms"][-1] for r in rs])) for s, rs in runs.items()}
-    print("air on water, default settings, ensemble medians of v_rms/c_s(1):", med)
+    print("air on water, classic settings, ensemble medians of v_rms/c_s(1):", med)
     for s in ("disph", "spsph"):
         for k, r in zip(ULP_SEEDS, runs[s]):
             assert max(r["mach_rms"][1:12]) < 1e-3, (s, k)              # quiet until t = 0.55
@@ -157,7 +161,7 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
     assert a[4].endswith("| ratio 10: unsupported: ValueError: efg needs a box periodic on "
                          "every axis (walls and open boundaries... |")
     f = (out / "free_surface.md").read_text().splitlines()
-    assert "| mfm | flow | stiffened | 32 |" in f[3] and "supports the ideal gas only" in f[3]
+    assert "| mfm | default | stiffened | 32 |" in f[3] and "supports the ideal gas only" in f[3]
     head = json.loads((out / "headline.json").read_text())
     assert set(head) == {"air_water_vrms"}
     e = head["air_water_vrms"]

@@ -22,7 +22,15 @@ from scipy.spatial import cKDTree
 
 from meshless import kernels, particles
 from meshless.geometry import Box
-from meshless.hydro import Simulation, Viscosity
+from meshless.hydro import Simulation as _Simulation, Viscosity
+
+
+def Simulation(*args, **kw):
+    """The engine at the classic configuration these by-hand checks are written for (cubic
+    spline, constant alpha unless ``av`` is given), not the library defaults (docs/defaults.md)."""
+    kw.setdefault("kernel", "cubic")
+    kw.setdefault("av", {})
+    return _Simulation(*args, **kw)
 
 GAMMA = 5.0 / 3.0
 

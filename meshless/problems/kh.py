@@ -144,6 +144,102 @@ def mode_amplitude(x, y, vy, V, box_height=1.0):
     return float(2.0 * np.hypot(S / D, C / D))
 
 
+def vortex_sheet_rate(k, dv, rho1, rho2, c1=None, c2=None, u1=None):
+    """Linear growth rate of a vortex sheet between two uniform layers (docs/kh-sharp.md).
+
+    Incompressible (Chandrasekhar 1961, *Hydrodynamic and Hydromagnetic Stability*, ch. XI,
+    sec. 101, the Kelvin-Helmholtz dispersion relation without gravity or surface tension):
+
+        sigma = k |dv| sqrt(rho1 rho2) / (rho1 + rho2).
+
+    Compressible (``c1``, ``c2`` given): the root with Im(omega) > 0 of the vortex-sheet
+    dispersion relation (Miles 1958, J. Fluid Mech. 4, 538; derived in docs/kh-sharp.md)
+
+        rho1 Omega1^2 / q1 + rho2 Omega2^2 / q2 = 0,  Omega_j = omega - k U_j,
+        q_j = sqrt(k^2 - Omega_j^2 / c_j^2) (Re q_j > 0: perturbations decay away from the sheet),
+
+    with U_1 = ``u1`` (default dv/2) and U_2 = U_1 - dv, solved by Newton's method from the
+    incompressible root.  Returns sigma = Im(omega).
+
+    Parameters
+    ----------
+    k : wavenumber; dv : velocity jump U_1 - U_2; rho1, rho2 : densities;
+    c1, c2 : sound speeds (None: incompressible)
+    """
+    k, dv, rho1, rho2 = float(k), float(dv), float(rho1), float(rho2)
+    if not (k > 0 and rho1 > 0 and rho2 > 0 and np.isfinite(dv)):
+        raise ValueError(f"vortex_sheet_rate: need k > 0, rho1, rho2 > 0 and a finite dv; got "
+                         f"k={k}, dv={dv}, rho1={rho1}, rho2={rho2}")
+    sig0 = k * abs(dv) * np.sqrt(rho1 * rho2) / (rho1 + rho2)
+    if c1 is None and c2 is None:
+        return float(sig0)
+    if not (c1 is not None and c2 is not None and c1 > 0 and c2 > 0):
+        raise ValueError(f"vortex_sheet_rate: give both sound speeds > 0 (c1={c1}, c2={c2}) or none")
+    U1 = 0.5 * dv if u1 is None else float(u1)
+    U2 = U1 - dv
+
+    def q(om, c):
+        r = np.sqrt(k * k - om * om / (c * c) + 0j)
+        return r if r.real > 0 else -r
+
+    def f(w):
+        o1, o2 = w - k * U1, w - k * U2
+        return rho1 * o1 * o1 / q(o1, c1) + rho2 * o2 * o2 / q(o2, c2)
+
+    w = k * (rho1 * U1 + rho2 * U2) / (rho1 + rho2) + 1j * sig0
+    for _ in range(100):
+        h = 1e-7 * (1.0 + abs(w))
+        dw = -f(w) * h / (f(w + h) - f(w))
+        w = w + dw
+        if abs(dw) < 1e-13 * abs(w):
+            break
+    else:
+        raise ValueError("vortex_sheet_rate: Newton's method did not converge (supersonic sheet? "
+                         "then no unstable root exists)")
+    if not w.imag > 0:
+        raise ValueError(f"vortex_sheet_rate: no growing root (omega = {w}); the sheet is stable "
+                         "at this Mach number")
+    return float(w.imag)
+
+
+def interface_gap(y, H, interfaces=(0.25, 0.75), n_below=None, n_above=None, box_width=1.0):
+    """The "gap of particles" at a flat interface as a number: the particle deficit within H.
+
+    With w(s) = (1 - (s / H)^2)^2 for |s| < H (a smooth window of half-width H, H the median
+    support radius of the particles), the deficit at an interface y_I is
+
+        gap = 1 - sum_i w(y_i - y_I) / [box_width (n_below + n_above) int_0^H w ds],
+
+    n_below / n_above the particle number densities (particles per unit area) of the two layers
+    far from it; 0 for the initial lattices (rows cell-centred on either side, the midpoint
+    rule), > 0 when particles have moved away from the interface (the talk's "strange-looking
+    gap of particles at the two-fluid boundary"), < 0 when they crowd onto it.  The mean over
+    ``interfaces`` is returned.  The window is even in y - y_I, so a small sinusoidal
+    displacement eta of the interface changes it at second order in eta / H only.
+
+    Parameters
+    ----------
+    y : (N,) heights; H : (N,) support radii (or a scalar)
+    n_below, n_above : number densities below / above the first interface (above / below the
+        second, the layers of the sharp KH alternate)
+    """
+    y = np.asarray(y, dtype=float).ravel()
+    Hs = float(np.median(np.asarray(H, dtype=float)))
+    if not (np.all(np.isfinite(y)) and np.isfinite(Hs) and Hs > 0):
+        raise ValueError("interface_gap: y and H must be finite with H > 0 (the run blew up?)")
+    if not (n_below and n_above and n_below > 0 and n_above > 0):
+        raise ValueError("interface_gap: give the layers' number densities n_below, n_above > 0")
+    w_int = Hs * 8.0 / 15.0                      # int_0^H (1 - (s/H)^2)^2 ds
+    expected = box_width * (n_below + n_above) * w_int
+    out = []
+    for yi in interfaces:
+        s = (y - yi + 0.5) % 1.0 - 0.5           # periodic distance in the unit box
+        a = np.abs(s) < Hs
+        w = (1.0 - (s[a] / Hs) ** 2) ** 2
+        out.append(1.0 - w.sum() / expected)
+    return float(np.mean(out))
+
+
 def mode_metric(problem, state, t):
     """``{"M": mode amplitude}`` of a state (V_i = m_i / rho_i; :func:`mode_amplitude`)."""
     s = state_arrays(state)
@@ -190,7 +286,53 @@ def _sharp_layer_counts(n, contrast):
     return best[1], best[2]
 
 
-def _sharp(n, contrast, amp, sigma):
+#: interface displacement of the sharp variant's eigenmode seed (k eta = 0.025)
+ETA_DEFAULT = 0.002
+#: the two interfaces of the sharp variant (dense layer between them)
+SHARP_INTERFACES = (0.25, 0.75)
+
+
+def sheet_eigenmode(x, y, eta, contrast, k=4.0 * np.pi, u_out=0.5, u_in=-0.5,
+                    interfaces=SHARP_INTERFACES):
+    """Displacement and velocity of the growing vortex-sheet eigenmode at both interfaces.
+
+    Incompressible linear theory (docs/kh-sharp.md): an interface at y_I displaced by
+    eta cos(k x) moves the fluid on each side with the potential displacement
+    xi = Re[eta e^{ikx} e^{-k|d|} (-i sgn d, 1)], d = y - y_I (periodic), and velocity
+    v = Re[-i Omega_s xi] and pressure p' = Re[rho_s Omega_s^2 chi] (linearised Bernoulli, chi the
+    displacement potential, xi = grad chi), Omega_s = omega - k U_s on side s, where
+    omega = k (rho_o U_o + rho_i U_i)/(rho_o + rho_i) + i sigma is the growing root of
+    rho_o Omega_o^2 + rho_i Omega_i^2 = 0 (sigma of :func:`vortex_sheet_rate`).  The modes of
+    the two interfaces are added (their coupling through the layer is O(e^{-k/2}) = 0.2%).
+
+    Returns
+    -------
+    xi (N, 2), v (N, 2), p (N,) : displacement to add to the positions, velocity to add to the
+    shear, pressure to add to p0 (continuous across each interface by the dispersion relation)
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    rho_o, rho_i = 1.0, float(contrast)
+    sig = vortex_sheet_rate(k, u_out - u_in, rho_o, rho_i)
+    omega = k * (rho_o * u_out + rho_i * u_in) / (rho_o + rho_i) + 1j * sig
+    inside = (y > interfaces[0]) & (y < interfaces[1])
+    Om = np.where(inside, omega - k * u_in, omega - k * u_out)
+    rho = np.where(inside, rho_i, rho_o)
+    xi = np.zeros((x.size, 2))
+    v = np.zeros((x.size, 2))
+    p = np.zeros(x.size)
+    for yi in interfaces:
+        d = (y - yi + 0.5) % 1.0 - 0.5
+        a = eta * np.exp(-k * np.abs(d)) * np.exp(1j * k * x)
+        ax = -1j * np.sign(d) * a
+        xi[:, 0] += ax.real
+        xi[:, 1] += a.real
+        v[:, 0] += (-1j * Om * ax).real
+        v[:, 1] += (-1j * Om * a).real
+        p += (rho * Om * Om * (-np.sign(d) / k) * a).real
+    return xi, v, p
+
+
+def _sharp(n, contrast, amp, sigma, seed="gaussian", eta=None):
     if n % 4:
         raise ValueError(f"n={n}: the sharp KH needs n a multiple of 4 (rows per layer n/2 even "
                          "halves), e.g. 64")
@@ -210,15 +352,22 @@ def _sharp(n, contrast, amp, sigma):
     rho = np.where(inside, rho_in, 1.0)
     vx = np.where(inside, -0.5, 0.5)
     yy = x[:, 1]
+    info = dict(contrast=float(rho_in), counts_inside=[int(nxi), int(nyi)],
+                counts_outside=[int(n), int(rows_out)], n_inside=int(inside.sum()),
+                number_density=[float(n * rows_out / 0.5), float(nxi * nyi / 0.5)], seed=seed)
+    if seed == "eigenmode":
+        xi, dv, dp = sheet_eigenmode(x[:, 0], yy, eta, rho_in)
+        x = np.mod(x + xi, 1.0)
+        return x, np.column_stack([vx, np.zeros_like(vx)]) + dv, rho, m, {**info, "eta": eta,
+                                                                          "dp": dp}
     vy = amp * np.sin(4.0 * np.pi * x[:, 0]) * (np.exp(-(yy - 0.25) ** 2 / (2 * sigma ** 2))
                                                 + np.exp(-(yy - 0.75) ** 2 / (2 * sigma ** 2)))
-    info = dict(contrast=float(rho_in), counts_inside=[int(nxi), int(nyi)],
-                counts_outside=[int(n), int(rows_out)], n_inside=int(inside.sum()))
     return x, np.column_stack([vx, vy]), rho, m, info
 
 
 def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=None, gamma=None,
-          amp=None, t_end=None, layers=LAYERS_3D, rho1=1.0, rho2=2.0, u1=0.5, u2=-0.5, L=0.025):
+          amp=None, t_end=None, layers=LAYERS_3D, rho1=1.0, rho2=2.0, u1=0.5, u2=-0.5, L=0.025,
+          seed="gaussian", eta=None):
     """Kelvin-Helmholtz instability (module docstring).
 
     Parameters
@@ -241,6 +390,12 @@ def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=N
         z-layers in 3D.
     rho1, rho2, u1, u2, L : float
         McNally profile parameters (1, 2, 0.5, -0.5, 0.025).
+    seed : {"gaussian", "eigenmode"}
+        Sharp variant: the v_y bump of the pictures (default), or the growing eigenmode of the
+        vortex sheet (:func:`sheet_eigenmode`: positions displaced, velocities perturbed) for
+        growth-rate measurements (docs/kh-sharp.md).
+    eta : float, optional
+        Interface displacement of the eigenmode seed (default ``ETA_DEFAULT`` = 0.002, k eta = 0.025).
 
     Returns
     -------
@@ -277,7 +432,14 @@ def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=N
         contrast = float(contrast)
         if not contrast > 1:
             raise ValueError(f"contrast={contrast!r} must be > 1 (e.g. 2 or 10)")
-        x, v, rho, m, info = _sharp(n, contrast, amp, 0.05 / np.sqrt(2.0))
+        if seed not in ("gaussian", "eigenmode"):
+            raise ValueError(f"seed={seed!r}: choose 'gaussian' (the pictures' v_y bump) or "
+                             "'eigenmode' (the growing vortex-sheet mode, for growth rates)")
+        eta = ETA_DEFAULT if eta is None else float(eta)
+        if seed == "eigenmode" and not (np.isfinite(eta) and 0 < eta < 0.05):
+            raise ValueError(f"eta={eta!r}: the eigenmode's interface displacement must be in "
+                             "(0, 0.05) (linear: k eta << 1), e.g. 0.1 / n")
+        x, v, rho, m, info = _sharp(n, contrast, amp, 0.05 / np.sqrt(2.0), seed, eta)
         desc = f"sharp Kelvin-Helmholtz, density contrast {info['contrast']:.4g}, n = {n}"
         extra = dict(contrast_requested=contrast)
     box = Box([0.0] * dim, [1.0, 1.0] + ([layers / n] if dim == 3 else []), periodic=True)
@@ -287,7 +449,10 @@ def build(dim=2, n=None, variant="mcnally", contrast=2.0, lattice="square", p0=N
         v = np.column_stack([np.tile(v, (layers, 1)), np.zeros(k * layers)])
         rho = np.tile(rho, layers)
         m = m / n                               # mass of a cell of thickness 1/n
-    u = p0 / ((gamma - 1.0) * rho)
+    dp = info.pop("dp", 0.0)
+    if dim == 3 and np.ndim(dp):
+        dp = np.tile(dp, layers)
+    u = (p0 + dp) / ((gamma - 1.0) * rho)
     params = dict(n=n, dim=dim, variant=variant, p0=p0, gamma=gamma, amp=amp,
                   n_particles=int(len(x)), mass=float(m), layers=int(layers) if dim == 3 else None,
                   grid_reference="meshless.reference.grid.kh_reference", **extra, **info)
