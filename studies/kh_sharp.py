@@ -27,11 +27,12 @@ still flat: eta/H < 0.1) and at the end.
 family: quintic spline, 40 neighbours, Morris & Monaghan switch x Balsara); the table's
 ``settings`` column says so per row.
 
-Cases: every scheme at contrast 2 and 10, n = 32 and 64 (quick) or 64 and 128 (full) light-layer
-particles per row. Tables: ``growth.md`` (rate / sigma, rate / sigma_compressible, gap at T_GAP
+Cases: every scheme at contrast 2 (n = 32 and 48 light-layer particles per row, quick; 64 and
+128, full) and contrast 10 (n = 24 and 32, quick; 48 and 64, full: the dense layer has
+sqrt(10) times more particles per row, so n = 32 is 101 per row there). Tables: ``growth.md`` (rate / sigma, rate / sigma_compressible, gap at T_GAP
 and at the end, status), ``cost.md``. Figures: ``growth.png`` (M(t) of every scheme beside
-e^{sigma t}), ``maps_n<N>.png`` (density at the end, per scheme and contrast) and
-``gap_n<N>.png`` (the particles near an interface at T_GAP, coloured by density). Headline
+e^{sigma t}), ``maps.png`` (rho / contrast at the end, per scheme and contrast, the finest n) and
+``gap.png`` (the particles near an interface at T_GAP, coloured by density). Headline
 ``kh_sharp_growth``: rate / sigma at contrast 10, the largest n (closer to 1 is better).
 """
 from __future__ import annotations
@@ -49,7 +50,10 @@ _flows = load_helper(__file__, "_flows")
 run_options, run_series, status_text = _flows.run_options, _flows.run_series, _flows.status_text
 SCHEMES = _flows.schemes()
 CONTRASTS = (2.0, 10.0)
-SIZES_QUICK, SIZES_FULL = (32, 64), (64, 128)
+#: light-layer particles per row, per contrast (the dense layer has sqrt(contrast) times more
+#: per row and per column: contrast 10 at n = 32 is 101 x 51 dense particles per row / column)
+SIZES_QUICK = {2.0: (32, 48), 10.0: (24, 32)}
+SIZES_FULL = {2.0: (64, 128), 10.0: (48, 64)}
 SETTINGS = "default"
 DT_SAMPLE = 0.025
 #: start of the fit window (the seed is the eigenmode: no transient to wait for)
@@ -81,7 +85,7 @@ def t_end(contrast):
 def cases(quick: bool) -> list[dict]:
     sizes = SIZES_QUICK if quick else SIZES_FULL
     return [{"scheme": s, "n": int(n), "contrast": float(c), "settings": SETTINGS}
-            for c in CONTRASTS for n in sizes for s in SCHEMES]
+            for c in CONTRASTS for n in sizes[c] for s in SCHEMES]
 
 
 def cost(params):
@@ -175,7 +179,7 @@ def headline(results):
 
 
 def report(results, out, quick):
-    """growth.md, cost.md, headline.json, growth.png, maps_n<N>.png, gap_n<N>.png."""
+    """growth.md, cost.md, headline.json, growth.png, maps.png, gap.png."""
     from meshless.study import write_headline, write_table
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -191,14 +195,16 @@ def report(results, out, quick):
     _figure_maps(results, out)
 
 
+def _finest(results, c):
+    return max((p["n"] for p, _ in results if p["contrast"] == c), default=None)
+
+
 def _figure_growth(results, out):
     import matplotlib.pyplot as plt
-    n_max = max((p["n"] for p, _ in results), default=None)
-    if n_max is None:
-        return
     fig, axes = plt.subplots(1, len(CONTRASTS), figsize=(6.2 * len(CONTRASTS), 4.6), squeeze=False)
     for ax, c in zip(axes[0], CONTRASTS):
-        sub = [(p, r) for p, r in results if p["contrast"] == c and p["n"] == n_max and r["t"]]
+        n = _finest(results, c)
+        sub = [(p, r) for p, r in results if p["contrast"] == c and p["n"] == n and r["t"]]
         m0 = np.median([r["M"][0] for _, r in sub]) if sub else 1.0
         tt = np.linspace(0.0, t_end(c), 50)
         ax.plot(tt, m0 * np.exp(sigma(c) * tt), "k-", lw=2, label="vortex sheet e^(sigma t)")
@@ -212,7 +218,8 @@ def _figure_growth(results, out):
         ax.set_yscale("log")
         ax.set_xlabel("t")
         ax.set_ylabel("mode amplitude M")
-        ax.set_title(f"sharp KH, contrast {c:g}, n = {n_max} (shaded: fit window)")
+        ax.set_title(f"sharp KH, contrast {c:g}, n = {n} (shaded: fit window; rate / sigma)",
+                     fontsize=9)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
@@ -221,50 +228,51 @@ def _figure_growth(results, out):
 
 
 def _figure_maps(results, out):
-    """Per n: density at the end (top rows) and the particles near y = 1/4 at T_GAP."""
+    """``maps.png``: rho / contrast at the end of the run; ``gap.png``: the particles near the
+    interface y = 1/4 at T_GAP; a row per contrast (its finest n), a column per scheme."""
     import matplotlib.pyplot as plt
-    for n in sorted({p["n"] for p, _ in results}):
-        for kind in ("maps", "gap"):
-            fig, axes = plt.subplots(len(CONTRASTS), len(SCHEMES),
-                                     figsize=(2.1 * len(SCHEMES) + 0.9, 2.3 * len(CONTRASTS)),
-                                     squeeze=False)
-            im = None
-            for i, c in enumerate(CONTRASTS):
-                kw = dict(cmap="viridis", vmin=0.8, vmax=1.05 * c)
-                for j, s in enumerate(SCHEMES):
-                    ax = axes[i, j]
-                    r = next((r for p, r in results if (p["scheme"], p["n"], p["contrast"])
-                              == (s, n, c)), None)
-                    want = T_GAP if kind == "gap" else t_end(c)
-                    m = None if r is None else {round(mm["t"], 9): mm
-                                                for mm in r["maps"]}.get(round(want, 9))
-                    if m is None:
-                        txt = "not run" if r is None else (
-                            f"failed at t = {r['t_fail']:.3g}" if r.get("t_fail") is not None
-                            else r["status"])
-                        ax.text(0.5, 0.5, txt, ha="center", va="center", transform=ax.transAxes,
-                                fontsize=8)
-                    elif kind == "maps":
-                        im = ax.scatter(m["x"], m["y"], c=m["rho"], s=0.6 * (150.0 / n) ** 2
-                                        / (1 + np.log10(c)), linewidths=0, **kw)
-                        ax.set_xlim(0, 1)
-                        ax.set_ylim(0, 1)
-                    else:
-                        sel = (m["x"] < 0.25) & (np.abs(m["y"] - 0.25) < 0.1)
-                        im = ax.scatter(m["x"][sel], m["y"][sel], c=m["rho"][sel],
-                                        s=8.0 * (64.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
-                        ax.set_xlim(0, 0.25)
-                        ax.set_ylim(0.15, 0.35)
-                    ax.set_title(f"{s}, contrast {c:g}, t = {want:g}", fontsize=7)
-                    ax.set_aspect("equal")
-                    ax.set_xticks([])
-                    ax.set_yticks([])
-            what = ("density at the end of the fit window" if kind == "maps" else
-                    f"particles within 0.1 of the interface y = 1/4 at t = {T_GAP:g}")
-            fig.suptitle(f"sharp KH, n = {n}: {what} (default settings)", fontsize=10)
-            fig.tight_layout(rect=(0, 0, 0.95, 0.95))
-            if im is not None:
-                cax = fig.add_axes((0.955, 0.25, 0.01, 0.5))
-                fig.colorbar(im, cax=cax, label="rho")
-            fig.savefig(out / f"{kind}_n{n}.png", dpi=90)
-            plt.close(fig)
+    for kind in ("maps", "gap"):
+        fig, axes = plt.subplots(len(CONTRASTS), len(SCHEMES),
+                                 figsize=(2.1 * len(SCHEMES) + 0.9, 2.3 * len(CONTRASTS)),
+                                 squeeze=False)
+        im = None
+        kw = dict(cmap="viridis", vmin=0.0, vmax=1.05)
+        for i, c in enumerate(CONTRASTS):
+            n = _finest(results, c)
+            for j, s in enumerate(SCHEMES):
+                ax = axes[i, j]
+                r = next((r for p, r in results if (p["scheme"], p["n"], p["contrast"])
+                          == (s, n, c)), None)
+                want = T_GAP if kind == "gap" else t_end(c)
+                m = None if r is None else {round(mm["t"], 9): mm
+                                            for mm in r["maps"]}.get(round(want, 9))
+                if m is None:
+                    txt = "not run" if r is None else (
+                        f"failed at t = {r['t_fail']:.3g}" if r.get("t_fail") is not None
+                        else r["status"])
+                    ax.text(0.5, 0.5, txt, ha="center", va="center", transform=ax.transAxes,
+                            fontsize=8)
+                elif kind == "maps":
+                    im = ax.scatter(m["x"], m["y"], c=m["rho"] / c, s=0.5 * (150.0 / n) ** 2
+                                    / np.sqrt(c), linewidths=0, **kw)
+                    ax.set_xlim(0, 1)
+                    ax.set_ylim(0, 1)
+                else:
+                    sel = (m["x"] < 0.25) & (np.abs(m["y"] - 0.25) < 0.1)
+                    im = ax.scatter(m["x"][sel], m["y"][sel], c=m["rho"][sel] / c,
+                                    s=6.0 * (48.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
+                    ax.set_xlim(0, 0.25)
+                    ax.set_ylim(0.15, 0.35)
+                ax.set_title(f"{s}, contrast {c:g}, n = {n}, t = {want:g}", fontsize=6.5)
+                ax.set_aspect("equal")
+                ax.set_xticks([])
+                ax.set_yticks([])
+        what = ("density at the end of the fit window" if kind == "maps" else
+                f"particles within 0.1 of the interface y = 1/4 at t = {T_GAP:g}")
+        fig.suptitle(f"sharp KH: {what} (default settings)", fontsize=10)
+        fig.tight_layout(rect=(0, 0, 0.95, 0.95))
+        if im is not None:
+            cax = fig.add_axes((0.955, 0.25, 0.01, 0.5))
+            fig.colorbar(im, cax=cax, label="rho / contrast")
+        fig.savefig(out / f"{kind}.png", dpi=90)
+        plt.close(fig)

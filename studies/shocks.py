@@ -46,15 +46,16 @@ SIZES_FULL = {("sod", 1): (200, 400, 800, 1600, 3200, 6400),
               ("sod", 2): (100, 200, 400)}
 #: the resolution whose profile is drawn
 PROFILE_N = {("sod", 1): 800, ("strong_shock", 1): 400, ("sod", 2): 200}
-#: (kernel, neighbours) configurations per (problem, dim); (None, None) = the engine default
-#: (what ``meshless run`` uses). The 1D cubic spline at 5 neighbours (H = 2.5 dx, the classic
+#: (kernel, neighbours) configurations per (problem, dim); (None, None) = the library default
+#: (``hydro.defaults``, what ``meshless run`` uses: the quintic at 6 neighbours, H = 3 dx, for
+#: the SPH family in 1D; docs/defaults.md). The 1D cubic spline at 5 neighbours (H = 2.5 dx, the classic
 #: eta = 1.25) has a lattice-sum density bias dx sum_j W(j dx) - 1 = +2.6e-3 that does not fall
 #: with N (the fixed-neighbour-number inconsistency) and flattens the L1 curve; the cubic at
 #: H = 4 dx and the quintic at H = 3.5 dx have (almost) none. See docs/problems.md.
 DEFAULT = (None, None)
 CONFIGS_QUICK = {("sod", 1): (DEFAULT,), ("strong_shock", 1): (DEFAULT,), ("sod", 2): (DEFAULT,)}
-CONFIGS_FULL = {("sod", 1): (DEFAULT, ("cubic", 5.0), ("cubic", 4.0), ("quintic", 7.0)),
-                ("strong_shock", 1): (DEFAULT, ("cubic", 5.0), ("cubic", 4.0), ("quintic", 7.0)),
+CONFIGS_FULL = {("sod", 1): (DEFAULT, ("cubic", 5.0), ("cubic", 8.0), ("quintic", 7.0)),
+                ("strong_shock", 1): (DEFAULT, ("cubic", 5.0), ("cubic", 8.0), ("quintic", 7.0)),
                 ("sod", 2): (DEFAULT,)}
 
 
@@ -409,10 +410,8 @@ def report(results, out, quick):
 
 def default_neighbours_1d(scheme):
     """The 1D neighbour number ``meshless.hydro.run`` uses for ``scheme`` when none is given."""
-    from meshless.hydro import SCHEMES as registered
-    from meshless.hydro.integrate import DEFAULT_NEIGHBOURS
-    cls = registered[scheme]
-    return float((getattr(cls, "default_neighbours", None) or DEFAULT_NEIGHBOURS)[1])
+    from meshless.hydro import defaults
+    return float(defaults(scheme, 1)["neighbours"])
 
 
 def headline(strong) -> dict:

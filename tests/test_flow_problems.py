@@ -212,13 +212,21 @@ def test_free_surface_run_with_its_eos():
     top = np.flatnonzero(p.x[:, 1] == p.x[:, 1].max())
     assert np.allclose(sim.state.p, p.eos.pressure(sim.state.rho, sim.state.u), rtol=0, atol=1e-12)
     # ssph's summed density halves at the surface and tears it (tests/test_spsph.py); DISPH
-    # smooths the shifted pressure p + gamma p_inf, positive at the surface, and holds:
-    # measured max Mach 0.0075, surface displacement 0.27 spacings at t = 0.2
+    # smooths the shifted pressure p + gamma p_inf, positive at the surface, and holds with a
+    # constant alpha = 1: measured max Mach 0.0069, surface displacement 0.48 spacings at
+    # t = 0.2 (the classic cubic / 32: 0.0075, 0.27). The library default (the switch: alpha
+    # decays to 0.1 away from compression) lets the surface rows sink: 0.068, 2.67 spacings
+    # (the trade of docs/defaults.md; the hydrostatic study measured the same with ``flow``)
+    res = hydro.run(p, scheme="disph", t_end=0.2, progress=False, av={})
+    m = p.measure(res.state, 0.2)
+    print("free surface disph n=32 t=0.2 alpha = 1", m)
+    assert m["mach_max"] == pytest.approx(0.0069, rel=0.15)
+    assert m["surface_displacement_dx"] < 0.6
     res = hydro.run(p, scheme="disph", t_end=0.2, progress=False)
     m = p.measure(res.state, 0.2)
-    print("free surface disph n=32 t=0.2", m)
-    assert m["mach_max"] == pytest.approx(0.0075, rel=0.15)
-    assert m["surface_displacement_dx"] < 0.4
+    print("free surface disph n=32 t=0.2 defaults", m)
+    assert m["mach_max"] == pytest.approx(0.068, rel=0.15)
+    assert m["surface_displacement_dx"] > 2.0
     assert len(top) > 0
 
 
@@ -261,8 +269,10 @@ def test_acoustic_contact_run_1d():
     m = p.metrics["pulse"](p, out[1e-3].state, 1.0, background=out[0.0].state)
     print(f"acoustic contact 1D n=100 ssph (av off): R {m['R']:.4f} (exact 1/3), "
           f"T {m['T']:.4f} (exact 4/3), L2 {m['l2_dp_away']:.3f}")
-    assert 1.22 < m["T"] < 1.34                  # measured 1.285 (exact 4/3)
-    assert 0.25 < m["R"] < 0.30                  # measured 0.276 (exact 1/3)
+    # measured at the library's 1D kernel (quintic, 6 neighbours): T 1.322, R 0.310 (exact 4/3,
+    # 1/3); the classic cubic at 8 neighbours gave 1.285 and 0.276
+    assert 1.29 < m["T"] < 1.35
+    assert 0.29 < m["R"] < 0.33
 
 
 # ------------------------------------------------------------------------------ short runs
@@ -283,10 +293,13 @@ def test_short_runs():
     mh = h.measure(rh.state, 0.2)
     print(f"KH M(0.1) {M:.5f}; Gresho L1(v_phi) {lg['l1_vphi']:.3e}; shear dispersion "
           f"{ms['dispersion']:.3e}; air on water mach {mh['mach_rms']:.3e}")
-    assert 0.0070 < M < 0.0086                  # measured 0.00784 (the grid's early dip: 0.0083)
-    assert 0.024 < lg["l1_vphi"] < 0.030        # measured 0.0272
-    assert 0.016 < ms["dispersion"] < 0.021     # measured 0.0184
-    assert 0.023 < mh["mach_rms"] < 0.029       # measured 0.0263
+    # measured at the library defaults (docs/defaults.md; the classic alpha = 1 / cubic / 32 in
+    # brackets): the switch and Balsara keep the shear flows (Gresho 7x, shear 16x lower) and
+    # let ssph's air-on-water interface noise ring longer (1.45x higher)
+    assert 0.0081 < M < 0.0095                  # 0.00880 (0.00784; the grid's early dip 0.0083)
+    assert 0.0036 < lg["l1_vphi"] < 0.0044      # 0.00400 (0.0272)
+    assert 0.0010 < ms["dispersion"] < 0.0013   # 0.00112 (0.0184)
+    assert 0.034 < mh["mach_rms"] < 0.042       # 0.0381 (0.0263)
 
 
 def test_bad_input():

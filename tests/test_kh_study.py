@@ -30,7 +30,9 @@ def _study():
 
 @functools.lru_cache(maxsize=None)
 def kh_case(scheme, n=48, t_end=1.0):
-    return _study().run_case({"scheme": scheme, "n": n, "t_end": t_end, "settings": "flow"})
+    # "default": the library defaults, in 2D the former ``flow`` settings bitwise
+    # (tests/test_defaults.py), so the numbers measured with ``flow`` stand
+    return _study().run_case({"scheme": scheme, "n": n, "t_end": t_end, "settings": "default"})
 
 
 def grid_M(t):
@@ -106,7 +108,8 @@ def test_kh_study_quick_end_to_end(tmp_path, monkeypatch):
         assert (out / f).is_file()
 
 
-#: measured M(t = 1) at 128^2, flow settings (run_case at n = 128 to t = 1.5; docs/studies-2d.md)
+#: measured M(t = 1) at 128^2, flow settings = the 2D defaults (run_case at n = 128 to t = 1.5;
+#: docs/studies-2d.md)
 MEASURED_M1_128 = {"ssph": 0.05147, "ssph-ac": 0.0501, "disph": 0.05382, "ydisph": 0.05361,
                    "ve": 0.05353, "spsph": 0.05382, "mfm": 0.04859, "efg": 0.01466}
 
@@ -118,7 +121,8 @@ def _m_at(r, t):
 
 @pytest.mark.slow
 def test_kh_128_disph_near_grid_ssph_lower():
-    """The issue's resolution: disph within 20% of the grid at t = 1, ssph measurably lower
+    """The issue's resolution, nothing passed (the library defaults; issue 20's "KH 128^2 disph
+    M(1)/grid within 20%"): disph within 20% of the grid at t = 1, ssph measurably lower
     (4.4% below disph, measured; 26% at 48^2)."""
     g = grid_M(1.0)
     s, d = kh_case("ssph", n=128), kh_case("disph", n=128)

@@ -1,12 +1,13 @@
 """Must show (issue 3): the 1D Sod shock tube through the public API ``meshless.hydro.run``.
 
-* ~700 particles, t = 0.2, engine defaults: mean |rho - rho_exact| over the particles away from
+* ~700 particles, t = 0.2, library defaults: mean |rho - rho_exact| over the particles away from
   the boundaries <= 4e-3 for ssph and disph (established SPH codes: 2.4e-3 to 3.5e-3);
 * that error falls with N at order >= 0.8: 200 -> 800 in the default suite, 200 -> 1600 marked
   slow (the shocks study's quick mode also runs 200 -> 1600 and writes the orders). This needs a
   kernel / neighbour number without a lattice-sum density bias: the 1D cubic spline at 5
   neighbours (H = 2.5 dx) has dx sum_j W(j dx) - 1 = +2.6e-3, a floor that flattens the curve to
-  order ~0.6 (docs/problems.md); the engine's 1D default (cubic, 8 neighbours, H = 4 dx) has none;
+  order ~0.6 (docs/problems.md); the library's 1D default (quintic, 6 neighbours, H = 3 dx) and
+  the classic cubic at 8 neighbours (H = 4 dx) have none;
   ``test_lattice_bias`` pins the two numbers;
 * the shocks study (reduced sizes) writes ``l1.csv`` with the stated columns for every scheme;
 * README: "Sod L1(rho), n = 800" and "Sod order" (200..1600) of every scheme within 10% of the
@@ -42,8 +43,9 @@ def test_sod_700(scheme):
           f" ({steps} steps)")
     assert steps > 100
     assert err["rho"] <= 4e-3
-    # measured L1(rho) 3.26e-3 (ssph), 3.42e-3 (disph); docs/hydro.md sec. 5
-    assert err["rho"] == pytest.approx({"ssph": 3.26e-3, "disph": 3.42e-3}[scheme], rel=0.1)
+    # measured L1(rho) 2.47e-3 (ssph), 2.85e-3 (disph) at the library defaults (quintic, 6
+    # neighbours, switch; docs/defaults.md); 3.26e-3 and 3.42e-3 at the classic cubic / 8 / alpha 1
+    assert err["rho"] == pytest.approx({"ssph": 2.47e-3, "disph": 2.85e-3}[scheme], rel=0.1)
     # velocity and pressure are of the same quality (no blow-up, no start-up wave)
     assert err["v"] <= 1e-2 and err["p"] <= 5e-3
 
@@ -120,8 +122,9 @@ def test_lattice_bias():
     exact_q, _ = exact_lattice_bias("quintic", 7.0)
     assert lattice_bias("quintic", 7.0) == pytest.approx(exact_q, rel=1e-8)
     assert abs(exact_q) < 1e-4
-    # the default configuration the order test runs is (nearly) bias-free
-    assert abs(lattice_bias("cubic", hydro.DEFAULT_NEIGHBOURS[1])) < 5e-4
+    # the default configuration the order test runs is bias-free (H = 3 dx exactly)
+    d = hydro.defaults("ssph", 1)
+    assert abs(lattice_bias(d["kernel"], d["neighbours"])) < 1e-12
 
 
 @pytest.mark.parametrize("scheme", ["ssph", "disph"])
@@ -140,7 +143,8 @@ SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm")
 def test_sod_readme_numbers(scheme):
     """README: L1(rho) at n = 800 and the order over 200..1600 (measured: L1 2.86e-3 ssph,
     3.14e-3 ssph-ac, 3.04e-3 disph, 2.68e-3 ydisph, 2.58e-3 ve; orders 0.99, 0.94, 0.99, 0.99,
-    0.93), exactly the shocks study's quick cases (engine defaults, t = 0.2)."""
+    0.93 at the classic settings), exactly the shocks study's quick cases (library defaults,
+    t = 0.2)."""
     e, q = _order(scheme, (200, 400, 800, 1600))
     assert np.all(np.diff(e) < 0)
     readme.check(e[2], "Sod order", scheme, "Sod L1(rho), n = 800")
@@ -230,23 +234,25 @@ def test_sod_2d_tube_with_periodic_cross_section(scheme):
 STRONG_SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph")
 
 
-def strong(scheme, n, neighbours):
+def strong(scheme, n, neighbours, kernel=None):
+    """Toro test 3: L1(rho), max m/V, max SPH mass density; ``neighbours`` None with
+    ``kernel`` None is the library default (docs/defaults.md)."""
     import warnings
     prob = problems.get("strong_shock", n=n)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = hydro.run(prob, scheme=scheme, neighbours=neighbours, progress=False)
+        res = hydro.run(prob, scheme=scheme, neighbours=neighbours, kernel=kernel, progress=False)
     st = res.state
     from meshless import kernels, neighbors
     pl = neighbors.pairs(st.x, st.H, box=prob.box, mode="gather")
     rows = pl.rows()
-    rho_mass = np.bincount(rows, weights=st.m[pl.indices] * kernels.get("cubic", 1).w(
+    rho_mass = np.bincount(rows, weights=st.m[pl.indices] * kernels.get(res.info["kernel"], 1).w(
         pl.r, st.H[rows]), minlength=st.n)
     return prob.errors(st)["rho"], st.rho.max(), rho_mass.max()
 
 
-def _spike_check(scheme, n, neighbours):
-    l1, rho_max, rho_mass_max = strong(scheme, n, neighbours)
+def _spike_check(scheme, n, neighbours, kernel=None):
+    l1, rho_max, rho_mass_max = strong(scheme, n, neighbours, kernel)
     print(f"toro3 n={n} {scheme} @{neighbours}: L1 {l1:.4g}, max m/V {rho_max:.4g}, "
           f"max mass density {rho_mass_max:.4g}")
     # the exact maximum is 6 (the shocked shell); no particle is compressed beyond 1.5x of it
@@ -261,17 +267,19 @@ def _spike_check(scheme, n, neighbours):
 
 @pytest.mark.parametrize("scheme", STRONG_SCHEMES)
 def test_strong_shock_no_density_spike(scheme):
-    """Toro test 3 at the 1D default (8 neighbours), n = 200: before the viscosity used the mass
-    density, disph and ydisph reached ~500 here with L1(rho) 5.7."""
-    l1 = _spike_check(scheme, 200, 8)
-    assert l1 < 0.8
+    """Toro test 3 at the library's 1D default (docs/defaults.md), n = 200, and at the classic
+    cubic spline with 8 neighbours: before the viscosity used the mass density, disph and ydisph
+    reached ~500 there with L1(rho) 5.7."""
+    assert _spike_check(scheme, 200, None) < 0.8
+    assert _spike_check(scheme, 200, 8, "cubic") < 0.8
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("neighbours", [4, 5, 8, 10])
+@pytest.mark.parametrize("neighbours", [None, 4, 5, 8, 10])
 @pytest.mark.parametrize("scheme", STRONG_SCHEMES)
 def test_strong_shock_no_density_spike_n400(scheme, neighbours):
-    l1 = _spike_check(scheme, 400, neighbours)
-    if neighbours == 8:
-        # the README headline's strong-shock column is this run (the 1D default, 8 neighbours)
+    """None: the library default (quintic, 6 neighbours; ve: cubic, 8); the others the cubic."""
+    l1 = _spike_check(scheme, 400, neighbours, None if neighbours is None else "cubic")
+    if neighbours is None:
+        # the README headline's strong-shock column is this run (the library's 1D default)
         readme.check(l1, readme.headline_key(), scheme, readme.headline_column("strong-shock L1"))

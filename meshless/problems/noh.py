@@ -86,9 +86,36 @@ def exact(r, t, dim, gamma=5.0 / 3.0, v0=1.0, rho0=1.0, p0=1e-6, L=1.25, w=0.25)
     return rho, vr, p
 
 
+def grid_l1(r, err, window=(0.05, 0.35)):
+    """Spheral's "grid p-norm" (p = 1) of a 1D error profile: sum_i w_i |err_i| / sum_i w_i.
+
+    w_i is the length of the cell [(r_{i-1} + r_i)/2, (r_i + r_{i+1})/2] of the sorted positions
+    (the first and last cells end at the particle) clipped to ``window``: Spheral's
+    ``Pnorm.gridpnorm(1, rmin, rmax)`` (src/SimulationControl/Pnorm.py, the norm of the
+    regression values of its tests/functional/Hydro/Noh/Noh-planar-1d.py). Unlike the particle
+    mean (:func:`meshless.problems.measures.l1_errors`), it weights the post-shock gas (4x denser)
+    by length, not by particle count.
+    """
+    r = np.asarray(r, dtype=float).ravel()
+    e = np.abs(np.asarray(err, dtype=float).ravel())
+    if r.size < 2 or not (np.all(np.isfinite(r)) and np.all(np.isfinite(e))):
+        raise ValueError("grid_l1 needs at least two finite positions and errors")
+    o = np.argsort(r, kind="stable")
+    rs, es = r[o], e[o]
+    mid = 0.5 * (rs[1:] + rs[:-1])
+    lo = np.clip(np.concatenate([rs[:1], mid]), *window)
+    hi = np.clip(np.concatenate([mid, rs[-1:]]), *window)
+    w = hi - lo
+    if not w.sum() > 0:
+        raise ValueError(f"no particle cell overlaps the window {window}")
+    return float(np.sum(w * es) / w.sum())
+
+
 def post_shock_metric(problem, state, t):
     """``{"post_shock_rho": mean rho over post_window x r_shock, "center_rho": mean rho of the
-    particles inside the inner window edge (the wall-heating dip)}``."""
+    particles inside the inner window edge (the wall-heating dip)}``, and in 1D
+    ``l1_rho_grid``, ``l1_v_grid``, ``l1_p_grid`` (p = (gamma - 1) rho u): Spheral's
+    grid-weighted L1 in the window (:func:`grid_l1`)."""
     s = state_arrays(state)
     for k in ("x", "rho"):
         if k not in s:
@@ -102,8 +129,21 @@ def post_shock_metric(problem, state, t):
         raise ValueError(f"no particle between {a} and {b} of the shock radius {rs:.3g} at t={t}: "
                          "run longer or use more particles")
     inner = r < pr["window"][0]
-    return {"post_shock_rho": float(np.mean(s["rho"][sel])),
-            "center_rho": float(np.mean(s["rho"][inner])) if inner.any() else float("nan")}
+    out = {"post_shock_rho": float(np.mean(s["rho"][sel])),
+           "center_rho": float(np.mean(s["rho"][inner])) if inner.any() else float("nan")}
+    if pr["dim"] == 1:
+        # Spheral's norm in its window, over the half x > 0 (its wall is our mirror plane x = 0)
+        x = problem.box.wrap(s["x"]).ravel()
+        half = x > 0
+        ref = problem.reference(s["x"], t)
+        got = {"rho": s["rho"], "v": np.asarray(s["v"]).ravel(),
+               "p": (pr["gamma"] - 1.0) * s["rho"] * np.asarray(s["u"]).ravel()
+               if "u" in s else None}
+        for q, a in got.items():
+            if a is not None:
+                out[f"l1_{q}_grid"] = grid_l1(x[half], a[half] - np.asarray(ref[q]).ravel()[half],
+                                              tuple(pr["window"]))
+    return out
 
 
 def build(dim=1, n=None, gamma=5.0 / 3.0, v0=1.0, rho0=1.0, p0=1e-6, L=1.25, w=0.25,
