@@ -112,7 +112,7 @@ def run_case(params: dict) -> dict:
     def measure(state, t):
         s = state_arrays(state)
         return {"M": prob.metrics["mode"](prob, state, t)["M"],
-                "gap": kh.interface_gap(s["x"][:, 1], s["H"], n_below=nd[0], n_above=nd[1])}
+                "gap": kh.interface_gap(s["x"][:, 1], state.H, n_below=nd[0], n_above=nd[1])}
 
     opts = run_options(params["scheme"], params["settings"])
     r = run_series(prob, params["scheme"], times, measure, keep=(T_GAP, te), **opts)

@@ -16,7 +16,7 @@ from tests.test_hydro_conservation import random_problem
 
 
 def test_pseudo_density_starts_as_the_kernel_sum_of_constant_weights():
-    sim = Simulation(random_problem(2, 200), "spsph", neighbours=32, z="volume")
+    sim = Simulation(random_problem(2, 200), "spsph", kernel="cubic", neighbours=32, z="volume")
     st = sim.state
     Z = st.extra["spsph_Z"]
     # Z = m / rho0 with rho0 the SPH density (the random problem gives no nominal density);
@@ -28,7 +28,7 @@ def test_pseudo_density_starts_as_the_kernel_sum_of_constant_weights():
     assert np.allclose(st.rho, st.m * st.extra["spsph_y"] / Z, rtol=1e-14, atol=0)
     # with a nominal density, Z is the initial volume m / rho0 exactly
     c = problems.get("contact", dim=1, n=40, contrast=4)
-    s2 = Simulation(c, "spsph", z="volume", y_init="sum").state
+    s2 = Simulation(c, "spsph", kernel="cubic", z="volume", y_init="sum").state
     assert np.allclose(s2.extra["spsph_Z"], c.m / c.rho, rtol=1e-15, atol=0)
     dev = np.abs(s2.extra["spsph_y"] - 1.0)          # y starts near 1: off by <= 10% within H
     assert dev.max() < 0.12 and np.median(dev) < 1e-6, (dev.max(), np.median(dev))
@@ -100,10 +100,12 @@ def test_free_surface_holds_where_ssph_fails():
     assert m["mach_max"] < 1e-3 and m["surface_displacement_dx"] < 0.05, m
 
 
-@pytest.mark.parametrize("neighbours", [4, 5, 8, 10])
+@pytest.mark.parametrize("neighbours", [None, 4, 5, 8, 10])
 def test_strong_shock_has_no_density_spike(neighbours):
+    """None: the library default (quintic, 6); the neighbour scan is the cubic's."""
     prob = problems.get("strong_shock", n=400)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = hydro.run(prob, scheme="spsph", neighbours=neighbours, progress=False)
+        res = hydro.run(prob, scheme="spsph", neighbours=neighbours, progress=False,
+                        kernel=None if neighbours is None else "cubic")
     assert res.state.rho.max() < 1.5 * 6.0, res.state.rho.max()

@@ -51,7 +51,7 @@ def run(monkeypatch, scheme, threads, skin, steps=25):
         numba.set_num_threads(threads)
         try:
             kw = {"tol": 1e-12} if scheme == "ydisph" else {}
-            sim = Simulation(problem(), scheme, neighbours=32, skin=skin,
+            sim = Simulation(problem(), scheme, kernel="cubic", neighbours=32, skin=skin,
                              av={"switch": "mm97", "balsara": True}, **kw)
             for _ in range(steps):
                 sim.step(sim.dt_next)

@@ -49,4 +49,6 @@ def test_problem_example_runs(tmp_path, monkeypatch):
     assert max(err.values()) < 1e-12                 # disph: round-off (measured 3.4e-15)
     res = hydro.run(ns["prob"], scheme="ssph", t_end=0.5, progress=False)
     e = ns["prob"].errors(res.state, 0.5)
-    assert e["rho"] == pytest.approx(3.1e-3, rel=0.1) and e["p"] == pytest.approx(4.7e-3, rel=0.1)
+    # the library defaults (quintic, 6 neighbours, switch); classic cubic / 8 / alpha = 1:
+    # 3.1e-3 and 4.7e-3 (docs/usage.md)
+    assert e["rho"] == pytest.approx(1.2e-3, rel=0.1) and e["p"] == pytest.approx(1.8e-3, rel=0.1)
