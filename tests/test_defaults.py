@@ -17,15 +17,22 @@ from meshless.hydro import Simulation, defaults
 from meshless.hydro.defaults import ENGINE_NEIGHBOURS, SPH_FAMILY
 
 SPH = ("ssph", "ssph-ac", "disph", "ydisph", "spsph")
+#: 1D: the quintic at H = 3 dx for these; disph and ydisph take the cubic at 8 with the switch's
+#: floor at 0.3 (the quintic triples their contact blip), ve the classic configuration
+QUINTIC_1D = ("ssph", "ssph-ac", "spsph")
 #: Spheral's regression L1 of the mass density for its SPH on the planar Noh problem at
 #: n = 100 (tests/functional/Hydro/Noh/Noh-planar-1d.py, LnormRef["SPH"], commit e4f45089a)
 SPHERAL_SPH_NOH = 0.05376370586899846
 
 
 def test_table():
-    for s in SPH:
+    for s in QUINTIC_1D:
         assert defaults(s, 1) == {"kernel": "quintic", "neighbours": 6.0,
                                   "av": {"switch": "mm97"}, "source": "sph-family"}
+    for s in ("disph", "ydisph"):
+        assert defaults(s, 1) == {"kernel": "cubic", "neighbours": 8.0,
+                                  "av": {"switch": "mm97", "alpha_min": 0.3}, "source": "scheme"}
+    for s in SPH:
         for d in (2, 3):
             got = defaults(s, d)
             assert got["kernel"] == "quintic" and got["av"] == {"switch": "mm97", "balsara": True}
@@ -109,7 +116,7 @@ def test_noh_planar_against_spheral():
 
 @pytest.mark.parametrize("scheme", ["ssph", "disph"])
 def test_toro3_no_worse_than_the_classic_default(scheme):
-    """Toro test 3, n = 400, t = 0.012: L1(rho) measured 0.0414 (ssph) and 0.146 (disph) at the
+    """Toro test 3, n = 400, t = 0.012: L1(rho) measured 0.0414 (ssph) and 0.257 (disph) at the
     defaults against the classic cubic / 8 / alpha = 1's 0.0636 and 0.451 (README headline)."""
     prob = problems.get("strong_shock", n=400)
     classic = {"ssph": 0.0636, "disph": 0.451}[scheme]
@@ -117,7 +124,7 @@ def test_toro3_no_worse_than_the_classic_default(scheme):
     l1 = prob.errors(res.state)["rho"]
     print(f"Toro 3 n=400 {scheme} defaults: L1(rho) {l1:.4f} (classic {classic})")
     assert l1 <= 1.1 * classic
-    assert l1 == pytest.approx({"ssph": 0.0414, "disph": 0.146}[scheme], rel=0.1)
+    assert l1 == pytest.approx({"ssph": 0.0414, "disph": 0.257}[scheme], rel=0.1)
 
 
 @pytest.mark.full

@@ -181,15 +181,15 @@ def test_soundwave_second_order_2d():
 def test_soundwave_sph_first_order_in_1d(scheme):
     """SPH with a constant alpha = 1 viscosity damps the wave at first order (the classic
     settings: measured 0.98 ssph, 1.03 disph over 64..256); at the library defaults the switch's
-    floor alpha_min = 0.1 damps it 8-13x less, at order 1.34 (ssph) and 1.50 (disph), still
-    short of the inviscid 2.0 (docs/defaults.md)."""
+    floor damps it less: order 1.34 (ssph, alpha_min 0.1, 13x lower error at 256) and 1.25
+    (disph, alpha_min 0.3, 3x lower), short of the inviscid 2.0 (docs/defaults.md)."""
     sizes = (64, 128, 256)
     q = order(sizes, wave_errors(scheme, 1, sizes, kernel="cubic", av={}))
     print(f"{scheme} 1D sound wave order {q:.2f} (classic)")
     assert 0.8 < q < 1.2
     qd = order(sizes, wave_errors(scheme, 1, sizes))
     print(f"{scheme} 1D sound wave order {qd:.2f} (defaults)")
-    assert qd == pytest.approx({"ssph": 1.34, "disph": 1.50}[scheme], abs=0.1)
+    assert qd == pytest.approx({"ssph": 1.34, "disph": 1.25}[scheme], abs=0.1)
 
 
 @pytest.mark.slow

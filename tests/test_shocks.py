@@ -43,9 +43,10 @@ def test_sod_700(scheme):
           f" ({steps} steps)")
     assert steps > 100
     assert err["rho"] <= 4e-3
-    # measured L1(rho) 2.47e-3 (ssph), 2.85e-3 (disph) at the library defaults (quintic, 6
-    # neighbours, switch; docs/defaults.md); 3.26e-3 and 3.42e-3 at the classic cubic / 8 / alpha 1
-    assert err["rho"] == pytest.approx({"ssph": 2.47e-3, "disph": 2.85e-3}[scheme], rel=0.1)
+    # measured L1(rho) at the library defaults (docs/defaults.md): 2.47e-3 ssph (quintic, 6
+    # neighbours, switch), 3.76e-3 disph (cubic, 8, switch with alpha_min 0.3); 3.26e-3 and
+    # 3.42e-3 at the classic cubic / 8 / alpha = 1
+    assert err["rho"] == pytest.approx({"ssph": 2.47e-3, "disph": 3.76e-3}[scheme], rel=0.1)
     # velocity and pressure are of the same quality (no blow-up, no start-up wave)
     assert err["v"] <= 1e-2 and err["p"] <= 5e-3
 

@@ -16,7 +16,8 @@ of ``kernel``, ``neighbours`` and ``av`` the caller leaves at None:
   40 in 2D: the studies' measured ``flow`` setting; 3D: h = 1.0 (m/rho)^(1/3), not measured);
 * ``ve`` in 1D keeps the cubic spline at 8 neighbours with constant alpha = 1: its implicit
   volume K V = 1 at the quintic's H = 3 dx breaks down on Toro's test 3 (negative Z) with the
-  switch (docs/defaults.md);
+  switch; ``disph`` and ``ydisph`` in 1D take the cubic at 8 neighbours with the switch's floor
+  alpha_min = 0.3: the quintic at H = 3 dx triples their contact blip (docs/defaults.md);
 * every other scheme (mfm: a Riemann solver, no viscosity; efg: its own support and edge
   viscosity) keeps its own ``default_kernel`` / ``default_neighbours`` and the constant
   viscosity of :class:`~meshless.hydro.viscosity.Viscosity` (efg's limiter is its own).
@@ -45,6 +46,10 @@ SPH_FAMILY = {
 #: per-scheme exceptions to :data:`SPH_FAMILY`: {name: {dim: settings}}
 PER_SCHEME = {
     "ve": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {}}},
+    # the quintic at H = 3 dx triples DISPH's contact blip (0.087 -> 0.26, contrast 4); the cubic
+    # at 8 with the switch's floor at 0.1 costs Sod 26%, at 0.3 within 8% (docs/defaults.md)
+    "disph": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {"switch": "mm97", "alpha_min": 0.3}}},
+    "ydisph": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {"switch": "mm97", "alpha_min": 0.3}}},
 }
 
 
