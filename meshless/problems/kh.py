@@ -196,7 +196,7 @@ def vortex_sheet_rate(k, dv, rho1, rho2, c1=None, c2=None, u1=None):
     else:
         raise ValueError("vortex_sheet_rate: Newton's method did not converge (supersonic sheet? "
                          "then no unstable root exists)")
-    if not w.imag > 0:
+    if not w.imag > 1e-9 * k * abs(dv):
         raise ValueError(f"vortex_sheet_rate: no growing root (omega = {w}); the sheet is stable "
                          "at this Mach number")
     return float(w.imag)
