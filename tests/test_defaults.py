@@ -82,8 +82,9 @@ def test_simulation_takes_the_table_when_nothing_is_passed():
         sim = Simulation(prob, "ssph", kernel="cubic")
         assert sim.kernel_name == "cubic" and sim.n_ngb == ENGINE_NEIGHBOURS[dim]
         # explicit settings win, av={} is the constant alpha = 1, beta = 2
-        sim = Simulation(prob, "ssph", kernel="wendland_c4", neighbours=50, av={})
-        assert (sim.kernel_name, sim.n_ngb, sim.av) == ("wendland_c4", 50.0, hydro.Viscosity())
+        sim = Simulation(prob, "ssph", kernel="wendland_c4", neighbours=7 * dim, av={})
+        assert (sim.kernel_name, sim.n_ngb, sim.av) == ("wendland_c4", 7.0 * dim,
+                                                        hydro.Viscosity())
     sim = Simulation(problems.get("kh", n=16), "mfm")
     assert sim.kernel_name == "cubic" and sim.n_ngb == 20.0
 
