@@ -17,9 +17,10 @@ from meshless.hydro import Simulation, defaults
 from meshless.hydro.defaults import ENGINE_NEIGHBOURS, SPH_FAMILY
 
 SPH = ("ssph", "ssph-ac", "disph", "ydisph", "spsph")
-#: 1D: the quintic at H = 3 dx for these; disph and ydisph take the cubic at 8 with the switch's
-#: floor at 0.3 (the quintic triples their contact blip), ve the classic configuration
-QUINTIC_1D = ("ssph", "ssph-ac", "spsph")
+#: 1D: the quintic at H = 3 dx for these; the family's entry (disph, ydisph, spsph) is the cubic
+#: at 8 with the switch's floor at 0.3 (the quintic doubles or triples their contact blip), ve the
+#: classic configuration
+QUINTIC_1D = ("ssph", "ssph-ac")
 #: Spheral's regression L1 of the mass density for its SPH on the planar Noh problem at
 #: n = 100 (tests/functional/Hydro/Noh/Noh-planar-1d.py, LnormRef["SPH"], commit e4f45089a)
 SPHERAL_SPH_NOH = 0.05376370586899846
@@ -28,10 +29,11 @@ SPHERAL_SPH_NOH = 0.05376370586899846
 def test_table():
     for s in QUINTIC_1D:
         assert defaults(s, 1) == {"kernel": "quintic", "neighbours": 6.0,
-                                  "av": {"switch": "mm97"}, "source": "sph-family"}
-    for s in ("disph", "ydisph"):
+                                  "av": {"switch": "mm97"}, "source": "scheme"}
+    for s in ("disph", "ydisph", "spsph"):
         assert defaults(s, 1) == {"kernel": "cubic", "neighbours": 8.0,
-                                  "av": {"switch": "mm97", "alpha_min": 0.3}, "source": "scheme"}
+                                  "av": {"switch": "mm97", "alpha_min": 0.3},
+                                  "source": "sph-family"}
     for s in SPH:
         for d in (2, 3):
             got = defaults(s, d)
@@ -67,7 +69,7 @@ def test_a_registered_scheme_joins_by_its_flags():
     try:
         hydro.register(Mine)
         assert defaults("mine-test-defaults", 2)["source"] == "sph-family"
-        assert defaults(Mine, 1)["kernel"] == "quintic"
+        assert defaults(Mine, 1)["kernel"] == "cubic"       # the family's entry, not ssph's
     finally:
         SCHEMES.pop("mine-test-defaults", None)
 

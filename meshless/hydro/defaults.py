@@ -8,16 +8,19 @@ of ``kernel``, ``neighbours`` and ``av`` the caller leaves at None:
 
 * the SPH family (a scheme with an artificial viscosity and an adaptive H: the flags
   ``uses_viscosity`` and ``adaptive_h``, so a scheme registered outside the package joins by
-  name) runs the quintic (M6) spline, the Morris & Monaghan (1997) time-dependent viscosity
-  (alpha from 0.1 to 1.5, with Rosswog et al. 2000's source factor) and, in 2D and 3D, the
-  Balsara (1995) shear limiter, as PHANTOM (Price et al. 2018, sec. 2.2.9), SWIFT and
-  GASOLINE2 (Wadsley, Keller & Quinn 2017) default to a time-dependent switch; neighbours
-  6 / 40 / 113 in 1D / 2D / 3D (H = 3 dx in 1D: PHANTOM's h = 1.0 (m/rho)^(1/d) for M6;
-  40 in 2D: the studies' measured ``flow`` setting; 3D: h = 1.0 (m/rho)^(1/3), not measured);
-* ``ve`` in 1D keeps the cubic spline at 8 neighbours with constant alpha = 1: its implicit
-  volume K V = 1 at the quintic's H = 3 dx breaks down on Toro's test 3 (negative Z) with the
-  switch; ``disph`` and ``ydisph`` in 1D take the cubic at 8 neighbours with the switch's floor
-  alpha_min = 0.3: the quintic at H = 3 dx triples their contact blip (docs/defaults.md);
+  name) runs the Morris & Monaghan (1997) time-dependent viscosity (alpha up to 1.5, with
+  Rosswog et al. 2000's source factor) and, in 2D and 3D, the Balsara (1995) shear limiter, as
+  PHANTOM (Price et al. 2018, sec. 2.2.9), SWIFT and GASOLINE2 (Wadsley, Keller & Quinn 2017)
+  default to a time-dependent switch; the quintic (M6) spline at 40 / 113 neighbours in 2D / 3D
+  (40: the studies' measured ``flow`` setting; 113: h = 1.0 (m/rho)^(1/3), PHANTOM's M6 value,
+  not measured here) and in 1D the cubic at 8 neighbours (H = 4 dx) with the switch's floor
+  alpha_min = 0.3 (disph, ydisph, spsph: the contact blip and Sod stay within 10% of the
+  constant alpha = 1's);
+* ``ssph`` and ``ssph-ac`` in 1D take the quintic at 6 neighbours (H = 3 dx, PHANTOM's
+  h = 1.0 (m/rho)^(1/d) for M6) with the switch's floor at 0.1: it narrows their shocks (planar
+  Noh at Spheral's norm, Toro 3, Sod) and lowers their blips; ``ve`` in 1D keeps the cubic at
+  8 neighbours with constant alpha = 1 (its implicit volume K V = 1 at the quintic's H = 3 dx
+  breaks down on Toro 3 with the switch);
 * every other scheme (mfm: a Riemann solver, no viscosity; efg: its own support and edge
   viscosity) keeps its own ``default_kernel`` / ``default_neighbours`` and the constant
   viscosity of :class:`~meshless.hydro.viscosity.Viscosity` (efg's limiter is its own).
@@ -38,18 +41,20 @@ ENGINE_NEIGHBOURS = {1: 8.0, 2: 32.0, 3: 64.0}
 
 #: the SPH family's defaults per dimension (module docstring; docs/defaults.md)
 SPH_FAMILY = {
-    1: {"kernel": "quintic", "neighbours": 6.0, "av": {"switch": "mm97"}},
+    1: {"kernel": "cubic", "neighbours": 8.0, "av": {"switch": "mm97", "alpha_min": 0.3}},
     2: {"kernel": "quintic", "neighbours": 40.0, "av": {"switch": "mm97", "balsara": True}},
     3: {"kernel": "quintic", "neighbours": 113.0, "av": {"switch": "mm97", "balsara": True}},
 }
 
 #: per-scheme exceptions to :data:`SPH_FAMILY`: {name: {dim: settings}}
 PER_SCHEME = {
+    # the quintic at H = 3 dx narrows every shock of ssph and ssph-ac (planar Noh 1.9x, Toro 3
+    # 1.5x) and lowers their contact blips; for disph, ydisph and spsph it doubles or triples
+    # the blip (docs/defaults.md), so the family's 1D entry stays at the cubic
+    "ssph": {1: {"kernel": "quintic", "neighbours": 6.0, "av": {"switch": "mm97"}}},
+    "ssph-ac": {1: {"kernel": "quintic", "neighbours": 6.0, "av": {"switch": "mm97"}}},
+    # the implicit volume at the quintic's H = 3 dx breaks down on Toro 3 with the switch
     "ve": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {}}},
-    # the quintic at H = 3 dx triples DISPH's contact blip (0.087 -> 0.26, contrast 4); the cubic
-    # at 8 with the switch's floor at 0.1 costs Sod 26%, at 0.3 within 8% (docs/defaults.md)
-    "disph": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {"switch": "mm97", "alpha_min": 0.3}}},
-    "ydisph": {1: {"kernel": "cubic", "neighbours": 8.0, "av": {"switch": "mm97", "alpha_min": 0.3}}},
 }
 
 
