@@ -5,7 +5,7 @@ Each headline cell is a value of a study table, so it is asserted against the nu
 test of that study pins by a run (``MEASURED*`` of the study tests, each compared with a fresh
 run there) or against the README's detailed table it repeats (whose cells are asserted by
 reproduction, ``tests/test_readme_numbers.py``). The strong-shock column is asserted next to its
-runs (``tests/test_shocks.py::test_strong_shock_no_density_spike_n400`` at 8 neighbours,
+runs (``tests/test_shocks.py::test_strong_shock_no_density_spike_n400`` at the library defaults,
 ``tests/test_mfm.py::test_strong_shock_n400`` at 4). Bands: 10%, orders max(10%, 0.03).
 """
 import pytest
