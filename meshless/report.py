@@ -49,6 +49,7 @@ QUESTIONS = (
     ("square_error", "square shape error", "contact"),
     ("strong_shock_l1", "strong-shock L1(rho)", "shocks"),
     ("kh_growth", "KH growth / grid", "kh"),
+    ("kh_sharp_growth", "sharp KH growth / vortex sheet", "kh_sharp"),
     ("gresho_order", "Gresho order", "noise"),
     ("air_water_vrms", "air-on-water v_rms", "hydrostatic"),
     ("cost_per_particle_step", "cost per particle-step", "cost"),

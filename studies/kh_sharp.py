@@ -252,17 +252,19 @@ def _figure_maps(results, out):
                         else r["status"])
                     ax.text(0.5, 0.5, txt, ha="center", va="center", transform=ax.transAxes,
                             fontsize=8)
-                elif kind == "maps":
-                    im = ax.scatter(m["x"], m["y"], c=m["rho"] / c, s=0.5 * (150.0 / n) ** 2
-                                    / np.sqrt(c), linewidths=0, **kw)
-                    ax.set_xlim(0, 1)
-                    ax.set_ylim(0, 1)
                 else:
-                    sel = (m["x"] < 0.25) & (np.abs(m["y"] - 0.25) < 0.1)
-                    im = ax.scatter(m["x"][sel], m["y"][sel], c=m["rho"][sel] / c,
-                                    s=6.0 * (48.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
-                    ax.set_xlim(0, 0.25)
-                    ax.set_ylim(0.15, 0.35)
+                    m = {k: np.asarray(v, dtype=float) for k, v in m.items()}
+                    if kind == "maps":
+                        im = ax.scatter(m["x"], m["y"], c=m["rho"] / c,
+                                        s=0.5 * (150.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
+                        ax.set_xlim(0, 1)
+                        ax.set_ylim(0, 1)
+                    else:
+                        sel = (m["x"] < 0.25) & (np.abs(m["y"] - 0.25) < 0.1)
+                        im = ax.scatter(m["x"][sel], m["y"][sel], c=m["rho"][sel] / c,
+                                        s=6.0 * (48.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
+                        ax.set_xlim(0, 0.25)
+                        ax.set_ylim(0.15, 0.35)
                 ax.set_title(f"{s}, contrast {c:g}, n = {n}, t = {want:g}", fontsize=6.5)
                 ax.set_aspect("equal")
                 ax.set_xticks([])
