@@ -85,7 +85,9 @@ C2_32 = {"ssph": (0.831, 0.0054), "ssph-ac": (0.853, 0.0142), "disph": (0.934, -
 #: the same at n = 48 (the finer quick size)
 C2_48 = {"ssph": 0.850, "ssph-ac": 0.879, "disph": 0.918, "ydisph": 0.913, "ve": 0.904,
          "spsph": 0.912, "mfm": 0.549, "efg": 0.525}
-#: the rate is deterministic (linear phase, eigenmode seed): pinned to 0.02; the gap to 0.003
+#: the rate is deterministic (linear phase, eigenmode seed; checked: starts moved by one ulp per
+#: coordinate give ssph 0.54839 and disph 0.98771 at contrast 10, n = 24, the unperturbed
+#: values to 4 digits, and the same gaps): pinned to 0.02; the gap to 0.003
 RATE_TOL, GAP_TOL = 0.02, 0.003
 
 
@@ -124,3 +126,28 @@ def test_mfm_growth_at_contrast_2_measured():
     rate, _ = _case("mfm", 48, 2.0)
     assert rate == pytest.approx(C2_48["mfm"], abs=RATE_TOL)
     assert rate < 0.8
+
+
+#: measured at contrast 10, n = 24 (101 x 51 dense particles per row and column at n = 32):
+#: rate / sigma and the gap at t = 0.25 (efg breaks down at t = 0.64: negative u)
+C10_24 = {"ssph": (0.548, 0.0682), "ssph-ac": (0.785, 0.0733), "disph": (0.988, -0.0402),
+          "ydisph": (0.979, -0.0301), "ve": (0.922, -0.0990), "spsph": (1.052, -0.0532),
+          "mfm": (0.308, 0.0831)}
+
+
+def test_ssph_suppression_and_gap_at_contrast_10():
+    """The talk's claim, measured: at contrast 10 standard SPH grows at 0.55 of the vortex
+    sheet and leaves a gap (a 6.8% particle deficit within H of the interface at t = 0.25),
+    where disph grows at 0.99 and crowds the interface instead (-4%)."""
+    rate, gap = _case("ssph", 24, 10.0)
+    assert rate == pytest.approx(C10_24["ssph"][0], abs=RATE_TOL)
+    assert gap == pytest.approx(C10_24["ssph"][1], abs=GAP_TOL)
+    assert rate < 0.7 and gap > 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", sorted(set(C10_24) - {"ssph"}))
+def test_rate_and_gap_every_scheme_contrast_10(scheme):
+    rate, gap = _case(scheme, 24, 10.0)
+    assert rate == pytest.approx(C10_24[scheme][0], abs=RATE_TOL)
+    assert gap == pytest.approx(C10_24[scheme][1], abs=GAP_TOL)
