@@ -79,8 +79,10 @@ def test_square_disph_vs_ssph():
     (se_s, b_s), (se_d, b_d) = square("ssph"), square("disph")
     print(f"square n=24 t=2: shape error ssph {se_s:.4f}, disph {se_d:.4f}; blip ssph {b_s:.3e}, "
           f"disph {b_d:.3e}")
-    # measured 0.227 and 0.0454: disph keeps the square 5.0x better
-    assert se_s / se_d == pytest.approx(5.0, rel=0.1)
+    # measured at the library defaults (2D: quintic, 40, switch x Balsara) 0.215 and 0.0631:
+    # disph keeps the square 3.4x better (the classic cubic / 32 / alpha = 1: 0.227 and 0.0454,
+    # 5.0x; the switch costs disph's square, docs/defaults.md "Trades")
+    assert se_s / se_d == pytest.approx(3.41, rel=0.1)
     assert b_d < b_s
     readme.check(se_s, "Sod order", "ssph", "square shape error, t = 2")
     readme.check(se_d, "Sod order", "disph", "square shape error, t = 2")
@@ -89,7 +91,8 @@ def test_square_disph_vs_ssph():
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"])
 def test_square_readme_numbers(scheme):
-    """README square shape errors at t = 2 (measured ssph-ac 0.421, ydisph 0.044, ve 0.280)."""
+    """README square shape errors at t = 2 (measured at the defaults: ssph-ac 0.378, ydisph
+    0.0328, ve 0.277, spsph 0.191, mfm 0.271, efg 0)."""
     readme.check(square(scheme)[0], "Sod order", scheme, "square shape error, t = 2")
 
 

@@ -11,6 +11,7 @@ runs (``tests/test_shocks.py::test_strong_shock_no_density_spike_n400`` at the l
 import pytest
 import readme_tables as readme
 from test_hydrostatic_study import MEASURED as MEASURED_AIR
+from test_kh_sharp import C10_32
 from test_kh_study import MEASURED_M1
 from test_noise_study import MEASURED_E0, MEASURED_L1
 
@@ -27,6 +28,7 @@ COLUMNS = {
     "square shape error": "the 'Sod order' table (square shape error, t = 2)",
     "strong-shock L1": "tests/test_shocks.py / tests/test_mfm.py strong-shock n = 400 (slow)",
     "KH M(": "tests/test_kh_study.py (MEASURED_M1 / grid M(1))",
+    "sharp KH growth": "tests/test_kh_sharp.py (C10_32: rate / sigma at contrast 10, n = 32)",
     "Gresho order": "tests/test_noise_study.py (MEASURED_L1 order)",
     "air/water": "tests/test_hydrostatic_study.py (MEASURED)",
 }
@@ -73,6 +75,8 @@ def test_headline_cell(method, prefix, col):
                                                                     0.03))
     elif prefix == "air/water":
         assert got == pytest.approx(MEASURED_AIR[method], rel=0.1)
+    elif prefix == "sharp KH growth":
+        assert got == pytest.approx(C10_32[method], abs=0.02)
     else:  # pragma: no cover - COLUMNS and this test go together
         raise AssertionError(prefix)
 
