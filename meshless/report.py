@@ -71,6 +71,7 @@ QUESTIONS = (
     ("square_error", "square shape error"),
     ("strong_shock_l1", "strong-shock L1(rho)"),
     ("kh_growth", "KH growth / grid"),
+    ("kh_sharp_growth", "sharp KH growth / vortex sheet"),
     ("gresho_order", "Gresho order"),
     ("air_water_vrms", "air-on-water v_rms"),
     ("cost_per_particle_step", "cost per particle-step"),

@@ -8,7 +8,7 @@ Layers, lowest first (ARCHITECTURE: engine primitives < flavours < run < studies
 2. references: reference.riemann, reference.fem, reference.acoustic, reference.grid (the pyro
    adapter: the problem passes its initial profile and metric)
 3. engine primitives: hydro.state, eos, viscosity, external, pairkernels, pairlist, scheme,
-   stages
+   stages, defaults
 4. families: hydro.sph, hydro.mfm, hydro.efg, problems, galerkin (none imports another)
 5. the engine: hydro.steploop, integrate, checkpoint, run, hydro (the package)
 6. front ends: study, report, plot, testing, cli
@@ -35,7 +35,7 @@ LAYERS = {
     "meshless.reference.acoustic": 2, "meshless.reference.grid": 2,
     "meshless.hydro.state": 3, "meshless.hydro.eos": 3, "meshless.hydro.viscosity": 3,
     "meshless.hydro.pairkernels": 3, "meshless.hydro.pairlist": 3, "meshless.hydro.scheme": 3,
-    "meshless.hydro.external": 3, "meshless.hydro.stages": 3,
+    "meshless.hydro.external": 3, "meshless.hydro.stages": 3, "meshless.hydro.defaults": 3,
     "meshless.hydro.sph": 4, "meshless.hydro.mfm": 4, "meshless.hydro.efg": 4,
     "meshless.problems": 4, "meshless.galerkin": 4,
     "meshless.hydro": 5, "meshless.hydro.steploop": 5, "meshless.hydro.integrate": 5,

@@ -16,6 +16,8 @@
 The engine (files at the top): :mod:`~meshless.hydro.state` (particle state),
 :mod:`~meshless.hydro.eos` (ideal gas, stiffened gas, Tait; compiled),
 :mod:`~meshless.hydro.viscosity` (Monaghan 1997 AV, Balsara, Morris & Monaghan 1997),
+:mod:`~meshless.hydro.defaults` (``hydro.defaults(scheme, dim)``: kernel, neighbours and
+viscosity per scheme and dimension, docs/defaults.md),
 :mod:`~meshless.hydro.external` (compiled gravity and point mass),
 :mod:`~meshless.hydro.pairkernels` and :mod:`~meshless.hydro.pairlist` (pair primitives, the
 Verlet list and H), :mod:`~meshless.hydro.scheme` (the scheme protocol: hooks, flags, the
@@ -29,6 +31,7 @@ The families, one folder each, register their schemes on import in this order:
 Galerkin).  Derivations: docs/hydro.md.
 """
 from meshless.errors import Breakdown, ConvergenceError, ConvergenceWarning
+from meshless.hydro.defaults import defaults
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, STEP_BUDGET, Context, Simulation
 from meshless.hydro.run import Result, run, run_cli
@@ -43,4 +46,4 @@ from meshless.hydro import sph, mfm, efg  # noqa: E402,F401
 __all__ = ["run", "run_cli", "Result", "SCHEMES", "Scheme", "Evaluation", "register", "make",
            "State", "Simulation", "Context", "Viscosity", "IdealGas", "implicit_volume",
            "ImplicitVolume", "DEFAULT_NEIGHBOURS", "STEP_BUDGET", "Breakdown",
-           "ConvergenceError", "ConvergenceWarning"]
+           "ConvergenceError", "ConvergenceWarning", "defaults"]
