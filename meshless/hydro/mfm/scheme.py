@@ -229,8 +229,8 @@ def _pair_limit(qi, qj, qrec, frac, psi1, psi2, positive):
 
 @njit(cache=True)
 def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma,
-              psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, F, dU, vsig,
-              stats):
+              psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, F, dU, dE, vsig,
+              ekin, stats):
     """Pass 3 for particle i: the MFM fluxes of all its faces, each pair in canonical order
     (module docstring, step 3). stats[i] = (SPH-like faces, first-order faces, exact-solver
     fallbacks, entropic faces)."""
@@ -241,6 +241,8 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
     ii = np.int64(i)
     f = np.zeros(3)
     du = 0.0
+    de = 0.0
+    ek = 0.0
     vmax = 2.0 * c[i]
     n_sph = 0
     n_first = 0
@@ -397,11 +399,13 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
             f[1] -= fp1
             f[2] -= fp2
             du -= work
+            de -= fe
         else:
             f[0] += fp0
             f[1] += fp1
             f[2] += fp2
             du += work
+            de += fe
         # signal velocity c_a + c_b - min(0, v_ab . x_ab / r)
         w = (v[a, 0] - v[b, 0]) * d0
         if dim > 1:
@@ -414,9 +418,19 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
             vs -= w
         if vs > vmax:
             vmax = vs
+        # kinetic energy of the relative motion (the cold-flow switch; GIZMO's MaxKineticEnergyNgb)
+        e2 = (v[a, 0] - v[b, 0]) ** 2
+        if dim > 1:
+            e2 += (v[a, 1] - v[b, 1]) ** 2
+        if dim > 2:
+            e2 += (v[a, 2] - v[b, 2]) ** 2
+        if e2 > ek:
+            ek = e2
     for a_ in range(dim):
         F[i, a_] = f[a_]
     dU[i] = du
+    dE[i] = de
+    ekin[i] = 0.5 * ek
     vsig[i] = vmax
     stats[i, 0] = n_sph
     stats[i, 1] = n_first
@@ -425,19 +439,23 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
 
 
 @njit(parallel=True, cache=True)
-def _mfm_pass(x, v, m, u, H, indptr, indices, L, per, kid, gamma, cond_max, limit, reach,
+def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_max, limit, reach,
               psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic,
-              omega, fgh, B, ncond, reg, q, grad, c, F, dU, vsig, stats):
+              omega, fgh, B, ncond, reg, q, grad, c, F, dU, dE, vsig, ekin, stats):
     """The three passes of one MFM evaluation (module docstring), each parallel over rows."""
     n, dim = x.shape
     for i in prange(n):
         _geometry_row(i, x, H, indptr, indices, L, per, kid, cond_max, omega, fgh, B, ncond, reg)
         rho = m[i] * omega[i]
         q[i, 0] = rho
-        q[i, 1] = (gamma - 1.0) * rho * u[i]
+        if ent[i]:
+            P = A[i] * rho ** gamma            # entropy mode: P = A rho^gamma
+        else:
+            P = (gamma - 1.0) * rho * u[i]
+        q[i, 1] = P
         for a in range(dim):
             q[i, 2 + a] = v[i, a]
-        c[i] = np.sqrt(gamma * (gamma - 1.0) * u[i])
+        c[i] = np.sqrt(gamma * P / rho)
     for i in prange(n):
         if first_order:
             for k in range(q.shape[1]):
@@ -448,7 +466,7 @@ def _mfm_pass(x, v, m, u, H, indptr, indices, L, per, kid, gamma, cond_max, limi
     for i in prange(n):
         _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma,
                   psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, F, dU,
-                  vsig, stats)
+                  dE, vsig, ekin, stats)
 
 
 @njit(cache=True)
@@ -571,7 +589,8 @@ class MFM(Scheme):
     default_neighbours = {1: 4.0, 2: 20.0, 3: 32.0}
     defaults = {"riemann": "hllc", "psi1": 0.5, "psi2": 0.25, "cell_reach": 0.25,
                 "cond_max": 100.0, "volume_correction": True, "limiter": True,
-                "reconstruction": "linear", "face": "weighted", "entropic_below": 0.0}
+                "reconstruction": "linear", "face": "weighted", "entropic_below": 0.0,
+                "integrator": "conserved", "cold_switch": 1e-2}
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -597,6 +616,15 @@ class MFM(Scheme):
             raise ValueError(f"mfm reconstruction={p['reconstruction']!r}: choose 'linear' "
                              "(second order) or 'constant' (first order)")
 
+    def step(self, sim, dt):
+        if self.params["integrator"] == "leapfrog":
+            return None
+        from meshless.hydro.mfm import integrate as _int
+        if getattr(self, "_dE", None) is None or len(self._dE) != sim.state.n:
+            st = sim.state
+            sim.evaluate(st.x, st.v, st.u, st.V, st.alpha_visc, sim.t)
+        return _int.step(self, sim, dt)
+
     # ----------------------------------------------------------------- evaluation
     def _geometry(self, sim, x):
         st = sim.state
@@ -618,18 +646,29 @@ class MFM(Scheme):
         c = np.empty(n)
         F = np.zeros((n, dim))
         dU = np.empty(n)
+        dE = np.empty(n)
         vsig = np.empty(n)
         stats = np.empty((n, 4), dtype=np.int64)
         lim = bool(p["limiter"])
         big = 1e300
-        _mfm_pass(x, np.ascontiguousarray(v), st.m, np.ascontiguousarray(u), st.H,
+        ent = getattr(self, "_ent", None)
+        if ent is None or ent.shape != (n,):
+            ent = np.zeros(n, dtype=np.bool_)
+            Aent = np.zeros(n)
+        else:
+            Aent = self._A
+        ekin = np.empty(n)
+        _mfm_pass(x, np.ascontiguousarray(v), st.m, np.ascontiguousarray(u), ent, Aent, st.H,
                   sim.pairs.indptr, sim.pairs.indices, sim.pairs.L, sim.pairs.per, sim.kid,
                   sim.gamma, float(p["cond_max"]), lim, float(p["cell_reach"]),
                   float(p["psi1"]) if lim else big, float(p["psi2"]) if lim else big,
                   bool(p["volume_correction"]), SOLVERS[p["riemann"]],
                   p["reconstruction"] == "constant", p["face"] == "midpoint",
                   float(p["entropic_below"]), omega, fgh, B, ncond, reg, q, grad, c, F, dU,
-                  vsig, stats)
+                  dE, vsig, ekin, stats)
+        self._dE = dE
+        self._ekin = ekin
+        self._F = F
         Vol = 1.0 / omega
         tot = stats.sum(axis=0)
         info = {"ncond_max": float(np.max(ncond)), "regularised": float(np.sum(reg > 0)),
