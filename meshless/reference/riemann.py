@@ -14,7 +14,9 @@ Implements Toro, *Riemann Solvers and Numerical Methods for Fluid Dynamics*
   sampled as two rarefactions bounded by vacuum fronts (sect. 4.6).
 
 States are ``(rho, v, p)`` tuples. The public functions are :func:`star`,
-:func:`sample`, :func:`wave_speeds` and :func:`pressure_function`.
+:func:`sample`, :func:`wave_speeds` and :func:`pressure_function`; :func:`exact_star` is the
+same star-state solver compiled by numba on scalar arguments, the one copy that both
+:func:`star` and the faces of ``mfm`` (:mod:`meshless.hydro.mfm.riemann`) call.
 
 Examples
 --------
@@ -26,8 +28,9 @@ Examples
 import math
 
 import numpy as np
+from numba import njit
 
-__all__ = ["star", "sample", "wave_speeds", "pressure_function"]
+__all__ = ["star", "sample", "wave_speeds", "pressure_function", "exact_star"]
 
 #: Newton stops when the relative pressure change falls below this.
 RTOL = 1e-14
@@ -72,6 +75,7 @@ def _sound(rho, p, gamma):
 # ----------------------------------------------------------------------------
 # pressure function and star state
 # ----------------------------------------------------------------------------
+@njit(cache=True)
 def _fk(p, rho_k, p_k, c_k, g):
     """f_K(p) and f_K'(p) for scalar p >= 0 (Toro eqs. 4.6-4.8, 4.37)."""
     if p > p_k:  # shock
@@ -128,6 +132,7 @@ def pressure_function(p, state, gamma):
     return _fk(p, rho_k, p_k, _sound(rho_k, p_k, g), g)
 
 
+@njit(cache=True)
 def _p_two_rarefaction(rl, pl, cl, rr, pr, cr, dv, g):
     """Two-rarefaction pressure (Toro eq. 4.46); exact when both waves are fans."""
     z = (g - 1.0) / (2.0 * g)
@@ -135,11 +140,13 @@ def _p_two_rarefaction(rl, pl, cl, rr, pr, cr, dv, g):
     return (num / (cl / pl ** z + cr / pr ** z)) ** (1.0 / z)
 
 
+@njit(cache=True)
 def _guess(rl, vl, pl, cl, rr, vr, pr, cr, g):
     """Toro's adaptive initial guess (sect. 4.3.2, routine GUESSP)."""
     dv = vr - vl
     p_pv = max(0.5 * (pl + pr) - 0.125 * dv * (rl + rr) * (cl + cr), 0.0)  # PVRS
-    pmin, pmax = min(pl, pr), max(pl, pr)
+    pmin = min(pl, pr)
+    pmax = max(pl, pr)
     if pmax / pmin <= Q_USER and pmin <= p_pv <= pmax:
         return p_pv
     if p_pv < pmin:
@@ -150,64 +157,99 @@ def _guess(rl, vl, pl, cl, rr, vr, pr, cr, g):
     return (gl * pl + gr * pr - dv) / (gl + gr)
 
 
+@njit(cache=True)
 def _vacuum(cl, vl, cr, vr, g):
     """True when the pressure positivity condition (Toro eq. 4.40) fails."""
     return 2.0 * (cl + cr) / (g - 1.0) <= vr - vl
 
 
-def _solve(left, right, g):
-    """Star pressure and velocity; (0, mean front speed) for vacuum generation."""
-    rl, vl, pl = left
-    rr, vr, pr = right
-    cl, cr = _sound(rl, pl, g), _sound(rr, pr, g)
+@njit(cache=True)
+def _star_iterate(rl, vl, pl, rr, vr, pr, g):
+    """(p*, v*, converged) for physical scalar states (the body of :func:`exact_star`)."""
+    cl = math.sqrt(g * pl / rl)
+    cr = math.sqrt(g * pr / rr)
     if _vacuum(cl, vl, cr, vr, g):
-        return 0.0, 0.5 * (vl + 2.0 * cl / (g - 1.0) + vr - 2.0 * cr / (g - 1.0))
+        return 0.0, 0.5 * (vl + 2.0 * cl / (g - 1.0) + vr - 2.0 * cr / (g - 1.0)), True
     dv = vr - vl
-
-    def f(p):
-        fl, dl = _fk(p, rl, pl, cl, g)
-        fr, dr = _fk(p, rr, pr, cr, g)
-        return fl + fr + dv, dl + dr, fl, fr
-
     # f is increasing and concave; keep a bracket [lo, hi] around the root so that
     # a Newton step leaving it is replaced by bisection.
     pmin = min(pl, pr)
-    if f(pmin)[0] >= 0.0:  # p* <= pmin: two rarefactions; eq. 4.46 is exact, polish it
+    fl, dl = _fk(pmin, rl, pl, cl, g)
+    fr, dr = _fk(pmin, rr, pr, cr, g)
+    if fl + fr + dv >= 0.0:  # p* <= pmin: two rarefactions; eq. 4.46 is exact, polish it
         p = _p_two_rarefaction(rl, pl, cl, rr, pr, cr, dv, g)
         if p < 1e-290:  # p* at the edge of the float range: fans (almost) touch vacuum
-            _, _, fl, fr = f(p)
-            return p, 0.5 * (vl + vr) + 0.5 * (fr - fl)
-        lo, hi = 0.0, pmin
+            fl, dl = _fk(p, rl, pl, cl, g)
+            fr, dr = _fk(p, rr, pr, cr, g)
+            return p, 0.5 * (vl + vr) + 0.5 * (fr - fl), True
+        lo = 0.0
+        hi = pmin
     else:
         p = _guess(rl, vl, pl, cl, rr, vr, pr, cr, g)
-        lo, hi = pmin, max(pl, pr, p)
-        while f(hi)[0] < 0.0:
-            lo, hi = hi, 2.0 * hi
+        lo = pmin
+        hi = max(pl, pr, p)
+        for _ in range(2100):               # doubling covers the whole float range
+            fl, dl = _fk(hi, rl, pl, cl, g)
+            fr, dr = _fk(hi, rr, pr, cr, g)
+            if fl + fr + dv >= 0.0:
+                break
+            lo = hi
+            hi = 2.0 * hi
     p = min(max(p, lo), hi)
+    converged = False
     for _ in range(MAXITER):
-        val, der, fl, fr = f(p)
+        fl, dl = _fk(p, rl, pl, cl, g)
+        fr, dr = _fk(p, rr, pr, cr, g)
+        val = fl + fr + dv
         if val == 0.0:
+            converged = True
             break
         if val < 0.0:
             lo = p
         else:
             hi = p
         if abs(val) <= 4.0 * _EPS * (abs(fl) + abs(fr) + abs(dv)):
+            converged = True
             break  # residual at round-off level: no further progress possible
-        p_new = p - val / der
+        p_new = p - val / (dl + dr)
         if abs(p_new - p) <= RTOL * p:  # converged (checked before the bracket test,
             p = min(max(p_new, lo), hi)  # a sub-ulp step must not trigger bisection)
+            converged = True
             break
         if not lo < p_new < hi:
             p_new = 0.5 * (lo + hi)
         p = p_new
         if hi - lo <= RTOL * hi:
+            converged = True
             break
-    else:  # pragma: no cover - safeguarded Newton always converges
+    fl, dl = _fk(p, rl, pl, cl, g)
+    fr, dr = _fk(p, rr, pr, cr, g)
+    return p, 0.5 * (vl + vr) + 0.5 * (fr - fl), converged  # Toro eq. 4.9
+
+
+@njit(cache=True)
+def exact_star(rl, vl, pl, rr, vr, pr, g):
+    """(p*, v*) of the exact Riemann problem for scalar states, compiled (numba).
+
+    The solver of :func:`star` (same iteration, tolerances and vacuum rule), callable from
+    numba code (the faces of ``mfm``). No argument checks beyond physicality: a density or
+    pressure that is not > 0 returns ``(-1.0, 0.0)`` so a caller can fall back.
+    """
+    if not (rl > 0.0 and rr > 0.0 and pl > 0.0 and pr > 0.0):
+        return -1.0, 0.0
+    p, v, _ = _star_iterate(rl, vl, pl, rr, vr, pr, g)
+    return p, v
+
+
+def _solve(left, right, g):
+    """Star pressure and velocity; (0, mean front speed) for vacuum generation."""
+    rl, vl, pl = left
+    rr, vr, pr = right
+    p, v, converged = _star_iterate(rl, vl, pl, rr, vr, pr, g)
+    if not converged:  # pragma: no cover - safeguarded Newton always converges
         raise RuntimeError(f"Riemann star pressure did not converge in {MAXITER} iterations "
                            f"(left={left}, right={right}, gamma={g})")
-    _, _, fl, fr = f(p)
-    return p, 0.5 * (vl + vr) + 0.5 * (fr - fl)  # Toro eq. 4.9
+    return float(p), float(v)
 
 
 def star(left, right, gamma):

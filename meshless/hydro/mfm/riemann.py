@@ -21,13 +21,12 @@ P* is returned as the mean of the two (equal in exact arithmetic) forms, so it i
 under the mirror exchange L <-> R, u -> -u. This is the star pressure GIZMO's MFM uses (the
 HLLC contact pressure; SWIFT's MFM uses p_e itself, see docs/methods/mfm.md).
 
-``exact_star``: Toro's exact solver (ch. 4): Newton on f_L(p) + f_R(p) + u_R - u_L = 0 with the
-pressure function f_K (eqs. 4.6-4.8, 4.37) and the two-rarefaction pressure (eq. 4.46) of
-:mod:`meshless.reference.riemann` compiled by numba (the same Python functions, ``_fk`` and
-``_p_two_rarefaction``, not copies), started from Toro's adaptive guess (sect. 4.3.2) and
-safeguarded by bisection as in the reference;
-S* = (u_L + u_R)/2 + (f_R(P*) - f_L(P*))/2 (eq. 4.9). With vacuum generation (eq. 4.40) it
-returns P* = 0 and the mean of the two vacuum-front speeds.
+``exact_star``: Toro's exact solver (ch. 4), the one copy in the project:
+:func:`meshless.reference.riemann.exact_star` (numba-compiled; the reference's ``star`` calls
+it too). Newton on f_L(p) + f_R(p) + u_R - u_L = 0 (eqs. 4.5-4.8, 4.37) from Toro's adaptive
+guess (sect. 4.3.2), safeguarded by bisection; S* = (u_L + u_R)/2 + (f_R(P*) - f_L(P*))/2
+(eq. 4.9). With vacuum generation (eq. 4.40) it returns P* = 0 and the mean of the two
+vacuum-front speeds.
 
 Both return ``P* < 0`` never; a non-physical input (rho or p not > 0) gives ``P* = -1`` so the
 caller can fall back (``mfm`` retries the face with first-order states).
@@ -40,37 +39,12 @@ import numpy as np
 from numba import njit
 
 from meshless.reference import riemann as _ref
+from meshless.reference.riemann import exact_star
 
 __all__ = ["hllc_star", "exact_star", "star", "SOLVERS"]
 
 #: solver name -> id used inside the numba face loop
 SOLVERS = {"hllc": 0, "exact": 1}
-
-# The reference solver's scalar helpers, compiled (they use only math and float arithmetic).
-_fk = njit(cache=True)(_ref._fk)
-_p_two_rarefaction = njit(cache=True)(_ref._p_two_rarefaction)
-_RTOL = _ref.RTOL
-_MAXITER = _ref.MAXITER
-_QUSER = _ref.Q_USER
-_EPS = float(np.finfo(float).eps)
-
-
-@njit(cache=True)
-def _guess(rl, ul, pl, cl, rr, ur, pr, cr, g):
-    """Toro's adaptive initial guess (sect. 4.3.2): PVRS, two-rarefaction or two-shock."""
-    du = ur - ul
-    ppv = max(0.5 * (pl + pr) - 0.125 * du * (rl + rr) * (cl + cr), 0.0)
-    pmin = min(pl, pr)
-    pmax = max(pl, pr)
-    if pmax / pmin <= _QUSER and pmin <= ppv <= pmax:
-        return ppv
-    if ppv < pmin:
-        return _p_two_rarefaction(rl, pl, cl, rr, pr, cr, du, g)
-    b = (g - 1.0) / (g + 1.0)
-    gl = math.sqrt(2.0 / ((g + 1.0) * rl) / (ppv + b * pl))
-    gr = math.sqrt(2.0 / ((g + 1.0) * rr) / (ppv + b * pr))
-    return (gl * pl + gr * pr - du) / (gl + gr)
-
 
 @njit(cache=True)
 def hllc_star(rl, ul, pl, rr, ur, pr, g):
@@ -101,61 +75,6 @@ def hllc_star(rl, ul, pl, rr, ur, pr, g):
     if ps < 0.0:
         ps = 0.0
     return ps, ss
-
-
-@njit(cache=True)
-def exact_star(rl, ul, pl, rr, ur, pr, g):
-    """(P*, S*) of the exact Riemann problem (Toro 2009 ch. 4; module docstring)."""
-    if not (rl > 0.0 and rr > 0.0 and pl > 0.0 and pr > 0.0):
-        return -1.0, 0.0
-    cl = math.sqrt(g * pl / rl)
-    cr = math.sqrt(g * pr / rr)
-    du = ur - ul
-    if 2.0 * (cl + cr) / (g - 1.0) <= du:           # vacuum generation (Toro eq. 4.40)
-        return 0.0, 0.5 * (ul + 2.0 * cl / (g - 1.0) + ur - 2.0 * cr / (g - 1.0))
-    pmin = min(pl, pr)
-    fl, dl = _fk(pmin, rl, pl, cl, g)
-    fr, dr = _fk(pmin, rr, pr, cr, g)
-    if fl + fr + du >= 0.0:                        # two rarefactions: eq. 4.46 is exact
-        p = _p_two_rarefaction(rl, pl, cl, rr, pr, cr, du, g)
-        lo = 0.0
-        hi = pmin
-    else:
-        p = _guess(rl, ul, pl, cl, rr, ur, pr, cr, g)
-        lo = pmin
-        hi = max(pl, pr, p)
-        for _ in range(200):
-            fl, dl = _fk(hi, rl, pl, cl, g)
-            fr, dr = _fk(hi, rr, pr, cr, g)
-            if fl + fr + du >= 0.0:
-                break
-            lo = hi
-            hi = 2.0 * hi
-    p = min(max(p, lo), hi)
-    for _ in range(_MAXITER):
-        fl, dl = _fk(p, rl, pl, cl, g)
-        fr, dr = _fk(p, rr, pr, cr, g)
-        val = fl + fr + du
-        if val == 0.0:
-            break
-        if val < 0.0:
-            lo = p
-        else:
-            hi = p
-        if abs(val) <= 4.0 * _EPS * (abs(fl) + abs(fr) + abs(du)):
-            break
-        pn = p - val / (dl + dr)
-        if abs(pn - p) <= _RTOL * p:
-            p = min(max(pn, lo), hi)
-            break
-        if not (lo < pn < hi):
-            pn = 0.5 * (lo + hi)
-        p = pn
-        if hi - lo <= _RTOL * hi:
-            break
-    fl, dl = _fk(p, rl, pl, cl, g)
-    fr, dr = _fk(p, rr, pr, cr, g)
-    return p, 0.5 * (ul + ur) + 0.5 * (fr - fl)
 
 
 @njit(cache=True)

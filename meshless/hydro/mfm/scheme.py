@@ -137,11 +137,14 @@ def _geometry_row(i, x, H, indptr, indices, L, per, kid, cond_max, omega, fgh, B
 
 # ------------------------------------------------------------------------------- pass 2
 @njit(cache=True)
-def _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, reach, grad):
+def _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad):
     """Pass 2 for particle i: grad q_i = B_i sum_j (q_j - q_i) dx_ji W_ij(H_i) (Hopkins 2015
-    eq. 6), then the cell-wise limiter (Hopkins 2015 App. B, GIZMO's form): each field's gradient
-    is scaled by min(1, min(q_max - q_i, q_i - q_min) / (reach h_lim |grad q_i|)), q_min/max
-    over i and every j with r_ij < max(H_i, H_j), h_lim = max(H_i, max_j r_ij).
+    eq. 6), then the cell-wise limiter (Hopkins 2015 App. B, as GIZMO's ``local_slopelimiter``):
+    each field's gradient is scaled by min(1, f / (a h_lim |grad q_i|)) with
+    f = min(d_min + s d_max, d_max), d_min/d_max the smaller/larger of q_max - q_i and
+    q_i - q_min over i and every j with r_ij < max(H_i, H_j), ``lim`` = (a, s, length):
+    h_lim = H_i (length 0, GIZMO's pure hydro) or max(H_i, max_j r_ij) (length 1); for rho and P
+    (fields 0, 1) also positivity over the longest face distance (GIZMO's ``pos_preserve``).
     """
     n, dim = x.shape
     k = q.shape[1]
@@ -183,7 +186,10 @@ def _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, reach, gra
                 acc[c, 0] += df * d0
                 acc[c, 1] += df * d1
                 acc[c, 2] += df * d2
-    hlim = Hi if Hi > rmax else rmax
+    reach = lim[0]
+    stol = lim[1]
+    dmax = Hi if Hi > rmax else rmax
+    hlim = dmax if lim[2] > 0.0 else Hi
     for c in range(k):
         g2 = 0.0
         for a in range(dim):
@@ -195,8 +201,29 @@ def _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, reach, gra
         for a in range(dim, 3):
             grad[i, c, a] = 0.0
         if limit and g2 > 0.0:
-            room = min(qmax[c] - q[i, c], q[i, c] - qmin[c])
-            alpha = room / (reach * hlim * np.sqrt(g2))
+            g = np.sqrt(g2)
+            up = qmax[c] - q[i, c]
+            dn = q[i, c] - qmin[c]
+            lo = up if up < dn else dn
+            hi = dn if up < dn else up
+            room = lo + stol * hi
+            if room > hi:
+                room = hi
+            alpha = room / (reach * hlim * g)
+            if c < 2 and q[i, c] > 0.0:
+                # positivity over the longest face distance (GIZMO's pos_preserve: its
+                # 0.5 (q_i + min_j (q_j - q_i)) is half the neighbour minimum)
+                fmin = 0.5 * qmin[c]
+                t = q[i, c] - room
+                if t < fmin:
+                    fmin = t
+                if fmin < 1e-300 * q[i, c]:
+                    fmin = 1e-300 * q[i, c]
+                if fmin < 0.0:
+                    fmin = 0.0
+                a2 = (q[i, c] - fmin) / (dmax * g)
+                if a2 < alpha:
+                    alpha = a2
             if alpha < 1.0:
                 for a in range(dim):
                     grad[i, c, a] *= alpha
@@ -229,8 +256,8 @@ def _pair_limit(qi, qj, qrec, frac, psi1, psi2, positive):
 
 @njit(cache=True)
 def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma,
-              psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, F, dU, dE, vsig,
-              ekin, stats):
+              psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, normal_v, F, dU,
+              dE, vsig, ekin, stats):
     """Pass 3 for particle i: the MFM fluxes of all its faces, each pair in canonical order
     (module docstring, step 3). stats[i] = (SPH-like faces, first-order faces, exact-solver
     fallbacks, entropic faces)."""
@@ -323,14 +350,34 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
         if dim > 2:
             vf2 = v[a, 2] + s * (v[b, 2] - v[a, 2])
         k = 2 + dim
+        vfn = vf0 * n0 + vf1 * n1 + vf2 * n2
         ok = False
         if not first_order:
             ok = True
-            for cc in range(k):
-                ga = grad[a, cc, 0] * d0 + grad[a, cc, 1] * d1 + grad[a, cc, 2] * d2
-                gb = grad[b, cc, 0] * d0 + grad[b, cc, 1] * d1 + grad[b, cc, 2] * d2
-                qa = q[a, cc]
-                qb = q[b, cc]
+            kk = 3 if normal_v else k
+            for cc in range(kk):
+                if normal_v and cc == 2:
+                    # the normal velocity is the field of the Riemann problem: reconstruct
+                    # and limit v . n itself (rotation invariant; docs/methods/mfm.md)
+                    qa = v[a, 0] * n0
+                    qb = v[b, 0] * n0
+                    ga = (grad[a, 2, 0] * d0 + grad[a, 2, 1] * d1 + grad[a, 2, 2] * d2) * n0
+                    gb = (grad[b, 2, 0] * d0 + grad[b, 2, 1] * d1 + grad[b, 2, 2] * d2) * n0
+                    if dim > 1:
+                        qa += v[a, 1] * n1
+                        qb += v[b, 1] * n1
+                        ga += (grad[a, 3, 0] * d0 + grad[a, 3, 1] * d1 + grad[a, 3, 2] * d2) * n1
+                        gb += (grad[b, 3, 0] * d0 + grad[b, 3, 1] * d1 + grad[b, 3, 2] * d2) * n1
+                    if dim > 2:
+                        qa += v[a, 2] * n2
+                        qb += v[b, 2] * n2
+                        ga += (grad[a, 4, 0] * d0 + grad[a, 4, 1] * d1 + grad[a, 4, 2] * d2) * n2
+                        gb += (grad[b, 4, 0] * d0 + grad[b, 4, 1] * d1 + grad[b, 4, 2] * d2) * n2
+                else:
+                    ga = grad[a, cc, 0] * d0 + grad[a, cc, 1] * d1 + grad[a, cc, 2] * d2
+                    gb = grad[b, cc, 0] * d0 + grad[b, cc, 1] * d1 + grad[b, cc, 2] * d2
+                    qa = q[a, cc]
+                    qb = q[b, cc]
                 pos = cc < 2
                 ql[cc] = _pair_limit(qa, qb, qa + s * ga, s, psi1, psi2, pos)
                 qr[cc] = _pair_limit(qb, qa, qb - (1.0 - s) * gb, 1.0 - s, psi1, psi2, pos)
@@ -344,14 +391,29 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
                 for cc in range(k):
                     ql[cc] = q[a, cc]
                     qr[cc] = q[b, cc]
-            ul = (ql[2] - vf0) * n0
-            ur = (qr[2] - vf0) * n0
-            if dim > 1:
-                ul += (ql[3] - vf1) * n1
-                ur += (qr[3] - vf1) * n1
-            if dim > 2:
-                ul += (ql[4] - vf2) * n2
-                ur += (qr[4] - vf2) * n2
+                if normal_v:
+                    wl = q[a, 2] * n0
+                    wr = q[b, 2] * n0
+                    if dim > 1:
+                        wl += q[a, 3] * n1
+                        wr += q[b, 3] * n1
+                    if dim > 2:
+                        wl += q[a, 4] * n2
+                        wr += q[b, 4] * n2
+                    ql[2] = wl
+                    qr[2] = wr
+            if normal_v:
+                ul = ql[2] - vfn
+                ur = qr[2] - vfn
+            else:
+                ul = (ql[2] - vf0) * n0
+                ur = (qr[2] - vf0) * n0
+                if dim > 1:
+                    ul += (ql[3] - vf1) * n1
+                    ur += (qr[3] - vf1) * n1
+                if dim > 2:
+                    ul += (ql[4] - vf2) * n2
+                    ur += (qr[4] - vf2) * n2
             ps, ss = solve_star(solver, ql[0], ul, ql[1], qr[0], ur, qr[1], gamma)
             if solver == 0 and ps == 0.0:
                 # HLLC's star pressure can vanish in strong rarefactions without vacuum:
@@ -439,8 +501,8 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
 
 
 @njit(parallel=True, cache=True)
-def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_max, limit, reach,
-              psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic,
+def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_max, limit, lim,
+              psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, normal_v,
               omega, fgh, B, ncond, reg, q, grad, c, F, dU, dE, vsig, ekin, stats):
     """The three passes of one MFM evaluation (module docstring), each parallel over rows."""
     n, dim = x.shape
@@ -462,11 +524,11 @@ def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_m
                 for a in range(3):
                     grad[i, k, a] = 0.0
         else:
-            _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, reach, grad)
+            _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad)
     for i in prange(n):
         _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma,
-                  psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, F, dU,
-                  dE, vsig, ekin, stats)
+                  psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, normal_v,
+                  F, dU, dE, vsig, ekin, stats)
 
 
 @njit(cache=True)
@@ -476,9 +538,9 @@ def _geometry_serial(x, H, indptr, indices, L, per, kid, cond_max, omega, fgh, B
 
 
 @njit(cache=True)
-def _gradients_serial(x, H, q, B, indptr, indices, L, per, kid, limit, reach, grad):
+def _gradients_serial(x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad):
     for i in range(x.shape[0]):
-        _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, reach, grad)
+        _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad)
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -550,7 +612,8 @@ def gradients(x, H, f, box=None, kernel="cubic", cond_max=100.0, limit=False, re
     omega, _, B, _, _ = geometry(x, H, pl.indptr, pl.indices, box, kid, cond_max)
     L, per = _box_arrays(box, dim)
     g = np.empty((n, f2.shape[1], 3))
-    _gradients_serial(x, H, f2, B, pl.indptr, pl.indices, L, per, kid, bool(limit), float(reach), g)
+    _gradients_serial(x, H, f2, B, pl.indptr, pl.indices, L, per, kid, bool(limit),
+                      np.array([float(reach), 0.0, 1.0]), g)
     g = g[:, :, :dim]
     return g[:, 0] if single else g
 
@@ -590,7 +653,8 @@ class MFM(Scheme):
     defaults = {"riemann": "hllc", "psi1": 0.5, "psi2": 0.25, "cell_reach": 0.25,
                 "cond_max": 100.0, "volume_correction": True, "limiter": True,
                 "reconstruction": "linear", "face": "weighted", "entropic_below": 0.0,
-                "integrator": "conserved", "cold_switch": 1e-2}
+                "integrator": "conserved", "cold_switch": 1e-2, "overshoot": 0.1,
+                "cell_length": "support", "limit_velocity": "normal"}
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -617,12 +681,11 @@ class MFM(Scheme):
                              "(second order) or 'constant' (first order)")
 
     def step(self, sim, dt):
+        """The conserved-variable KDK of :mod:`meshless.hydro.mfm.integrate` (``integrator=
+        "conserved"``, default), or None: the engine's leapfrog on (v, u) (``"leapfrog"``)."""
         if self.params["integrator"] == "leapfrog":
             return None
         from meshless.hydro.mfm import integrate as _int
-        if getattr(self, "_dE", None) is None or len(self._dE) != sim.state.n:
-            st = sim.state
-            sim.evaluate(st.x, st.v, st.u, st.V, st.alpha_visc, sim.t)
         return _int.step(self, sim, dt)
 
     # ----------------------------------------------------------------- evaluation
@@ -651,24 +714,28 @@ class MFM(Scheme):
         stats = np.empty((n, 4), dtype=np.int64)
         lim = bool(p["limiter"])
         big = 1e300
-        ent = getattr(self, "_ent", None)
-        if ent is None or ent.shape != (n,):
+        ent, Aent = getattr(self, "_entropy_mode", None) or (None, None)
+        self._entropy_mode = None
+        if ent is None:
             ent = np.zeros(n, dtype=np.bool_)
             Aent = np.zeros(n)
-        else:
-            Aent = self._A
         ekin = np.empty(n)
         _mfm_pass(x, np.ascontiguousarray(v), st.m, np.ascontiguousarray(u), ent, Aent, st.H,
                   sim.pairs.indptr, sim.pairs.indices, sim.pairs.L, sim.pairs.per, sim.kid,
-                  sim.gamma, float(p["cond_max"]), lim, float(p["cell_reach"]),
+                  sim.gamma, float(p["cond_max"]), lim,
+                  np.array([float(p["cell_reach"]), float(p["overshoot"]),
+                            1.0 if p["cell_length"] == "reach" else 0.0]),
                   float(p["psi1"]) if lim else big, float(p["psi2"]) if lim else big,
                   bool(p["volume_correction"]), SOLVERS[p["riemann"]],
                   p["reconstruction"] == "constant", p["face"] == "midpoint",
-                  float(p["entropic_below"]), omega, fgh, B, ncond, reg, q, grad, c, F, dU,
+                  float(p["entropic_below"]), p["limit_velocity"] == "normal", omega, fgh, B, ncond, reg, q, grad, c, F, dU,
                   dE, vsig, ekin, stats)
-        self._dE = dE
-        self._ekin = ekin
-        self._F = F
+        # the rates the conserved-variable kicks need (kept in the state: restarts continue
+        # bitwise): hydro acceleration, total-energy rate de/dt, relative kinetic energy
+        ex = st.extra
+        ex["mfm_ah"] = F / st.m[:, None]
+        ex["mfm_de"] = dE / st.m
+        ex["mfm_ekin"] = ekin
         Vol = 1.0 / omega
         tot = stats.sum(axis=0)
         info = {"ncond_max": float(np.max(ncond)), "regularised": float(np.sum(reg > 0)),
