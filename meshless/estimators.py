@@ -55,7 +55,7 @@ from meshless import kernels as _kernels
 
 __all__ = ["density", "number_density", "volumes", "sph_value", "shepard_value", "sph_gradient",
            "correction_matrix", "partition_of_unity", "pou_value", "lanson_vila_matrix",
-           "lanson_vila_gradient", "e0_error", "COND_MAX"]
+           "lanson_vila_gradient", "e0_error", "COND_MAX", "lv_moments", "lv_sum", "lv_apply"]
 
 #: moment matrices with a larger condition number (Frobenius estimate) are rejected
 COND_MAX = 1e12
@@ -159,6 +159,50 @@ def _invert(A, out):
             na += A[a, b] * A[a, b]
             ni += out[a, b] * out[a, b]
     return np.sqrt(na * ni) / d
+
+
+# ------------------------------------------------------------------ the Lanson-Vila estimator (njit)
+# The one copy of Hopkins 2015 eqs. 5-6 in the project: the loops below and the passes of
+# meshless.hydro.mfm call these three primitives (a row accumulates E_i and sum_j df_j dx_ji w_j,
+# then applies B_i = E_i^-1).  dx_ji = x_j - x_i as three scalars (d0, d1, d2); w the weight of
+# j (psi_j(x_i), or W_ij: the factor 1/omega_i cancels in B_i times the sum).
+
+@njit(cache=True)
+def lv_moments(E, d0, d1, d2, w):
+    """E += w dx dx^T (E is dim x dim; Hopkins 2015 eq. 6, E_i = sum_j dx_ji dx_ji^T psi_j)."""
+    dim = E.shape[0]
+    E[0, 0] += d0 * d0 * w
+    if dim > 1:
+        E[0, 1] += d0 * d1 * w
+        E[1, 0] += d1 * d0 * w
+        E[1, 1] += d1 * d1 * w
+    if dim > 2:
+        E[0, 2] += d0 * d2 * w
+        E[2, 0] += d2 * d0 * w
+        E[1, 2] += d1 * d2 * w
+        E[2, 1] += d2 * d1 * w
+        E[2, 2] += d2 * d2 * w
+
+
+@njit(cache=True)
+def lv_sum(acc, c, df, d0, d1, d2):
+    """acc[c] += df dx (the sum of eq. 5, df = (f_j - f_i) times the weight of j)."""
+    acc[c, 0] += df * d0
+    acc[c, 1] += df * d1
+    acc[c, 2] += df * d2
+
+
+@njit(cache=True)
+def lv_apply(B, acc, c, dim, out):
+    """out[a] = sum_b B[a, b] acc[c, b] for a < dim (grad f_i = B_i sum_j ...); returns |out|^2."""
+    g2 = 0.0
+    for a in range(dim):
+        s = 0.0
+        for b in range(dim):
+            s += B[a, b] * acc[c, b]
+        out[a] = s
+        g2 += s * s
+    return g2
 
 
 # ------------------------------------------------------------------ loops (njit)
@@ -283,9 +327,9 @@ def _lv_matrix(indptr, dx, psi, dim, B, cond):
     for i in prange(n):
         E = np.zeros((dim, dim))
         for p in range(indptr[i], indptr[i + 1]):
-            for a in range(dim):
-                for b in range(dim):
-                    E[a, b] += dx[p, a] * dx[p, b] * psi[p]
+            d1 = -dx[p, 1] if dim > 1 else 0.0
+            d2 = -dx[p, 2] if dim > 2 else 0.0
+            lv_moments(E, -dx[p, 0], d1, d2, psi[p])          # (x_j - x_i) = -dx
         out = np.zeros((dim, dim))
         cond[i] = _invert(E, out)
         for a in range(dim):
@@ -300,19 +344,15 @@ def _lv_grad(indptr, indices, dx, psi, B, f, out):
     k = f.shape[1]
     dim = dx.shape[1]
     for i in prange(n):
-        acc = np.zeros((k, dim))
+        acc = np.zeros((k, 3))
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
+            d1 = -dx[p, 1] if dim > 1 else 0.0
+            d2 = -dx[p, 2] if dim > 2 else 0.0
             for c in range(k):
-                df = (f[j, c] - f[i, c]) * psi[p]
-                for b in range(dim):
-                    acc[c, b] -= df * dx[p, b]          # (x_j - x_i) = -dx
+                lv_sum(acc, c, (f[j, c] - f[i, c]) * psi[p], -dx[p, 0], d1, d2)
         for c in range(k):
-            for a in range(dim):
-                s = 0.0
-                for b in range(dim):
-                    s += B[i, a, b] * acc[c, b]
-                out[i, c, a] = s
+            lv_apply(B[i], acc, c, dim, out[i, c])
 
 
 # ------------------------------------------------------------------ public API

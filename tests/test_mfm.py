@@ -90,12 +90,17 @@ def test_conservation(dim):
     assert np.array_equal(sim.state.m, m0)             # finite mass: no mass ever moves
     # the random flow is violent enough to use the Riemann solver's dissipation
     assert sim.state.thermal_energy() > np.sum(m0 * random_problem(dim, c["n"]).u) + 1e-4
-    err2 = _energy_error(Simulation(random_problem(dim, c["n"]), "mfm"), c["dt"] / 2, 200)
-    ratio = err1 / err2
-    print(f"mfm {dim}D: momentum drift {drift:.2e}, energy error {err1:.3e} / {err2:.3e} "
-          f"= {ratio:.2f}")
-    # measured 3.48 (2D) and 3.81 (3D): KDK leapfrog, second order
-    assert 3.0 < ratio < 5.0, (err1, err2, ratio)
+    # the conserved-variable kicks (docs/methods/mfm.md sect. 3): total energy to round-off
+    # (measured 1.3e-16 in 2D); no particle needed the cold-flow entropy floor
+    assert err1 < 1e-13, err1
+    assert sim.last["entropy_mode"] == 0
+    # the engine's (v, u) leapfrog instead: energy to O(dt^2) (measured ratios 3.48 / 3.81)
+    lf = dict(integrator="leapfrog")
+    e1 = _energy_error(Simulation(random_problem(dim, c["n"]), "mfm", **lf), c["dt"], 100)
+    e2 = _energy_error(Simulation(random_problem(dim, c["n"]), "mfm", **lf), c["dt"] / 2, 200)
+    print(f"mfm {dim}D: momentum drift {drift:.2e}, energy error {err1:.2e}; leapfrog "
+          f"{e1:.3e} / {e2:.3e} = {e1 / e2:.2f}")
+    assert 3.0 < e1 / e2 < 5.0, (e1, e2)
 
 
 def test_parallel_rows_are_race_free():
@@ -306,6 +311,91 @@ def test_strong_shock_n400(ngb, l1):
         # the README headline's strong-shock column is mfm at its 1D default
         readme.check(m["l1_rho"], readme.headline_key(), "mfm",
                      readme.headline_column("strong-shock L1"))
+
+
+# ------------------------------------------------------------------ Noh, cold flows (issue 20)
+@functools.lru_cache(maxsize=None)
+def noh(dim, n, **kw):
+    prob = problems.get("noh", dim=dim, n=n)
+    res = hydro.run(prob, scheme="mfm", progress=False, **kw)
+    m = prob.measure(res.state)
+    E = np.asarray(res.log["energy"])
+    m["dE"] = float((E[-1] - E[0]) / E[0])
+    m["floor_energy"] = np.asarray(res.log.get("floor_energy", [0.0]))
+    m["t"] = res.t
+    return m
+
+
+def test_noh_planar_energy_conserved_plateau_at_4():
+    """Planar Noh, n = 100, cfl 0.3: the conserved-variable kicks keep total energy (measured
+    |dE|/E 5.1e-10, all of it the cold-flow floor's, docs/methods/mfm.md; the (v, u) leapfrog
+    gains 6.1e-3) and put the post-shock plateau at 4 (measured 4.00047; leapfrog 3.9884)."""
+    m = noh(1, 100)
+    lf = noh(1, 100, integrator="leapfrog")
+    print(f"Noh 1D n=100: plateau {m['post_shock_rho']:.5f}, dE/E {m['dE']:.1e}, L1 "
+          f"{m['l1_rho']:.4f}; leapfrog {lf['post_shock_rho']:.5f}, {lf['dE']:.1e}")
+    assert abs(m["dE"]) < 1e-6                          # the issue's bound: 1e-4
+    assert abs(m["post_shock_rho"] - 4.0) < 2e-3        # within 0.05%
+    assert lf["dE"] > 1e-3 and lf["post_shock_rho"] < 3.99
+
+
+@pytest.mark.slow
+def test_noh_planar_plateau_converges_to_4():
+    """n = 100, 200, 400 (cfl 0.3): plateau 4.00047, 4.00004, 3.99997 (error falling, within
+    0.2% of 4 at 400: the issue's floor), L1(rho) 0.0424, 0.0213, 0.0107 (first order, as at
+    any shock), energy 5e-10, 0, 2e-16."""
+    ms = [noh(1, n) for n in (100, 200, 400)]
+    err = [abs(m["post_shock_rho"] - 4.0) for m in ms]
+    l1 = [m["l1_rho"] for m in ms]
+    print(f"Noh 1D plateau errors {err}, L1 {l1}, dE {[m['dE'] for m in ms]}")
+    assert err[0] > err[1] > err[2] and err[2] < 0.002 * 4.0
+    assert 0.9 < order((100, 200, 400), l1) < 1.1
+    assert all(abs(m["dE"]) < 1e-6 for m in ms)
+
+
+@pytest.mark.slow
+def test_noh_cylindrical_runs():
+    """Cylindrical Noh, n = 30 (75^2 particles), to t = 0.6: with the (v, u) leapfrog and no
+    floor mfm broke down at t = 0.30 (negative u where the inflow is slowed to rest at the box
+    edge); now it runs, the post-shock plateau pinned (measured 14.81; exact 16; ssph 12.98,
+    efg 12.05 in tests/test_noh.py), energy kept to the floor's share (measured 1.1e-7)."""
+    m = noh(2, 30)
+    print(f"Noh 2D n=30: plateau {m['post_shock_rho']:.3f}, centre {m['center_rho']:.3f}, "
+          f"L1 {m['l1_rho']:.4f}, dE/E {m['dE']:.1e}")
+    assert m["t"] == pytest.approx(0.6)
+    assert m["post_shock_rho"] == pytest.approx(14.81, rel=0.03)
+    assert abs(m["dE"]) < 1e-5
+
+
+@pytest.mark.slow
+def test_keplerian_disc_runs_two_orbits():
+    """Cold Keplerian disc, n = 32 (Mach ~ 1000): with the (v, u) leapfrog mfm broke down at
+    0.14 orbit (negative u, the first scheme to fail); now it runs 2 orbits. Its ring velocity
+    error stays below the break-up threshold 0.01 through the first orbit (measured < 0.002;
+    it crosses 0.01 at ~1.55 orbits), past every SPH variant's break-up (ssph 0.56, ve 0.63
+    orbit, tests/test_noise_study.py). Its own Sigma error crosses 0.25 at ~0.38 orbit: the
+    20-neighbour number density of the sheared lattice (the SPH estimator of the flow settings,
+    quintic at 40, puts the same particles at 0.19 at 0.4 orbit). Break-up times are round-off
+    sensitive: bounds, not one run's crossing."""
+    prob = problems.get("shear", n=32)
+    P = prob.params["orbit"]
+    sim = Simulation(prob, "mfm")
+    l1v, l1s = [], []
+    for k in range(1, 41):
+        _advance(sim, 0.05 * k * P)
+        m = prob.measure(sim.output_state(), t=sim.t)
+        l1v.append(m["l1_v_ring"])
+        l1s.append(m["l1_sigma_ring"])
+    print(f"disc n=32: max l1_v_ring to 1 orbit {max(l1v[:20]):.4f}, at 2 orbits {l1v[-1]:.4f}; "
+          f"l1_sigma_ring at 0.2/0.4 orbit {l1s[3]:.3f}/{l1s[7]:.3f}")
+    assert sim.t == pytest.approx(2 * P)
+    assert max(l1v[:20]) < 0.005
+    assert 0.05 < l1s[7] < 0.5
+
+
+def _advance(sim, t):
+    while sim.t < t * (1 - 1e-14):
+        sim.step(min(sim.dt_next, t - sim.t))
 
 
 # ------------------------------------------------------------------ interface

@@ -5,8 +5,9 @@
   values; ssph and mfm in the default run, the other schemes slow. The issue's 32^2 / 64^2 /
   128^2 are the study's full mode (docs/studies-2d.md): 128^2 costs minutes per scheme.
 * E0 noise of the Gresho particles at t = 1, n = 32 (the e0_noise headline) pinned.
-* Keplerian disc, n = 32: the break-up time (l1_v_ring > 0.01) per scheme pinned within 10%;
-  mfm breaks down (negative internal energy) before 0.2 orbits, efg refuses the disc at set-up.
+* Keplerian disc, n = 32: the break-up time (l1_v_ring > 0.01 or l1_sigma_ring > 0.25) per
+  scheme pinned within 10%; mfm runs the 2 orbits, its velocity error below 0.01 for the first
+  orbit (its break-up is the Sigma criterion of its own number density); efg refuses the disc.
 * The study's quick mode end to end on a reduced case list: tables, headline keys, figures.
 """
 import functools
@@ -42,14 +43,16 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
                "ydisph": (0.1835, 0.1087, 0.08432, 1.133),
                "ve": (0.1698, 0.1116, 0.0886, 0.945),
                "spsph": (0.166, 0.1106, 0.09012, 0.889),
-               "mfm": (0.1835, 0.07857, 0.05274, 1.818),
+               "mfm": (0.1722, 0.0738, 0.04392, 1.979),
                "efg": (0.2476, 0.2405, 0.1995, 0.296)}
 #: mean |E0| of the Gresho particles (r < 0.4) at t = 1, n = 32
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
-               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01451, "efg": 0.2708}
-#: break-up time of the disc in orbits (shear.md; mfm: its breakdown, efg: unsupported)
+               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01403, "efg": 0.2708}
+#: break-up time of the disc in orbits (shear.md; efg: unsupported). mfm's is its Sigma
+#: criterion (its 20-neighbour number density on the sheared lattice, docs/methods/mfm.md):
+#: its velocity error stays below 0.01 to 1.55 orbits, later than every SPH variant's
 MEASURED_BREAK = {"ssph": 0.5634, "ssph-ac": 0.5615, "disph": 0.3614, "ydisph": 0.4452,
-                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.1421, "efg": None}
+                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.3765, "efg": None}
 
 
 def check_gresho(scheme):
@@ -102,8 +105,14 @@ def test_disc_break_up_ssph_mfm():
     assert r["dispersion"][k] == pytest.approx(0.01271, rel=0.1)
     assert r["e0_mean"][k] == pytest.approx(0.2944, rel=0.1)
     m = check_disc("mfm")
-    assert m["status"] == "failed" and "internal energy" in m["error"]
-    assert m["orbit_fail"] < 0.2
+    # issue 20: mfm runs the 2 orbits (conserved variables and the cold-flow entropy floor,
+    # docs/methods/mfm.md); it breaks up by the Sigma criterion, while its ring velocity error
+    # stays below the 0.01 threshold past every SPH variant's break-up (a bound, not one
+    # run's crossing time: the break-up is round-off sensitive)
+    assert m["status"] == "ok" and m["orbits"][-1] == pytest.approx(2.0)
+    k = min(range(len(m["orbits"])), key=lambda i: abs(m["orbits"][i] - 1.0))
+    assert max(m["l1_v_ring"][:k + 1]) < 0.01 < max(m["l1_v_ring"])
+    assert max(MEASURED_BREAK[s] for s in MEASURED_BREAK if s not in ("mfm", "efg")) < 1.0
 
 
 @pytest.mark.slow

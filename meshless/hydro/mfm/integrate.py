@@ -1,4 +1,50 @@
-r"""MFM's own time integration: kick-drift-kick on the conserved variables (draft)."""
+r"""MFM's own time step: kick-drift-kick on the conserved variables, with a cold-flow entropy floor.
+
+The scheme's :meth:`~meshless.hydro.mfm.scheme.MFM.step` hook calls :func:`step` (the engine's
+leapfrog on (v, u) stays available as ``integrator="leapfrog"``). Choices and measurements:
+docs/methods/mfm.md, sect. 3.
+
+**Conserved variables** (Hopkins 2015 sect. 2.5-2.6; SWIFT's ``hydro_kick_extra`` with
+``GIZMO_TOTAL_ENERGY``): a particle carries momentum m_i v_i and total energy
+E_i = m_i (u_i + v_i^2/2), and every kick adds the face fluxes of the last evaluation,
+
+    m_i v_i  += (dt/2) (F_i + m_i a_ext,i),        F_i = -sum_j P*_ij A_ij,
+    E_i      += (dt/2) (dE_i + m_i a_ext,i . vbar_i), dE_i = -sum_j F_E,ij,
+
+vbar_i the mean of the velocities before and after the kick (the work of the external force
+is the change of kinetic energy it makes, so it never touches u). F_E,ij = -F_E,ji bitwise
+(canonical pair order in both rows), so sum_i E_i changes by round-off only: total energy is
+conserved to round-off at any time step, not to O(dt^2) as with the (v, u) leapfrog (measured
+on planar Noh at cfl 0.3: 4e-16 instead of 4.5e-3; docs/methods/mfm.md). The step is the KDK
+of the engine (Springel 2005 sec. 4): half kick, drift x += v dt, evaluate at the drifted x
+with the predicted v + a dt/2 and u (GIZMO evaluates the faces at its predicted ``VelPred``,
+``InternalEnergyPred`` the same way; its half-step face extrapolation
+``DO_HALFSTEP_FOR_MESHLESS_METHODS`` is switched off in the public code), half kick. The
+internal energy is kept as u_E = E/m - v^2/2, updated as
+u_E += (dt/2) (dE_i/m_i - a_hydro,i . vbar_i) (the same number, without the cancellation of
+two large terms in a cold flow).
+
+**Cold flows** (Ryu et al. 1993, ApJ 414, 1; Bryan et al. 1995, Comput. Phys. Commun. 89,
+149, the "dual energy" of ENZO; GIZMO's ``ENERGY_ENTROPY_SWITCH`` criterion
+0.005 (e_th + e_kin) > e_th and its gravity form): where the thermal energy is a tiny
+difference of large energies, the energy equation can drive u_E below the adiabat or below
+zero (the cylindrical Noh edge, the Keplerian disc, Mach ~ 1000). Each particle also keeps its
+entropy function A_i = P_i / rho_i^gamma (Springel & Hernquist 2002), constant in adiabatic
+flow. A particle is in *entropy mode* when
+
+    u_E < eta e_i   and   u_E < u_A = A_i rho_i^(gamma-1) / (gamma - 1),      or  u_E <= 0,
+
+with e_i = max(max_j |v_j - v_i|^2 / 2 over its faces, |a_ext,i| L_i) (GIZMO's
+``MaxKineticEnergyNgb`` and its gravity scale m |a| h, per unit mass) and eta =
+``cold_switch`` (1e-2; 0 switches the floor off except for u_E <= 0): its pressure is then
+A_i rho_i^gamma (at the density of the evaluation) and its u = u_A, i.e. the entropy of a cold
+particle never falls (the second law; the Riemann solver can only raise it, at a shock). Where
+the energy equation is trusted (every other particle) u = u_E and A_i is reset to
+(gamma - 1) u_E / rho_i^(gamma-1). The conserved E is never changed by the floor ("the
+conserved energy kept", ENZO's rule): u_E goes on with the fluxes, so a floored particle that
+is later shocked takes its energy from E; the energy the floor adds to the thermal one,
+sum_i m_i (u_i - u_E,i), is logged as ``floor_energy`` (exactly 0 with no particle floored).
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -6,41 +52,44 @@ import numpy as np
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.state import check_inside
 
-KAPPA = 1.0
+__all__ = ["step", "entropy_mode"]
 
 
-def kick(sim, v, uE, hdt, mv):
-    """Half kick of momentum and total energy with the last fluxes."""
+def _kick(sim, v, uE, hdt, mv):
+    """Half kick of momentum and total energy (module docstring) from the last evaluation's
+    rates in ``state.extra`` (``mfm_ah`` = F/m, ``mfm_de`` = dE/m); returns (v, u_E)."""
     st = sim.state
     ex = st.extra
     ah = ex["mfm_ah"]
     v1 = v + hdt * st.a
-    vavg = 0.5 * (v + v1)
-    u1 = uE + hdt * (ex["mfm_de"] - np.sum(ah * vavg, axis=1))
+    vbar = 0.5 * (v + v1)
+    u1 = uE + hdt * (ex["mfm_de"] - np.sum(ah * vbar, axis=1))
     if not mv.all():
         v1[~mv] = v[~mv]
         u1[~mv] = uE[~mv]
     return v1, u1
 
 
-def modes(sim, uE, eta, uA):
-    """Entropy mode where the thermal energy is unresolved (cold flow) and below the adiabat."""
+def entropy_mode(sim, uE, uA, eta):
+    """The particles whose pressure follows their entropy (module docstring, "cold flows")."""
     st = sim.state
     ex = st.extra
-    if not eta > 0:
-        return ~(uE > 0)
+    bad = ~(uE > 0.0)
+    if not eta > 0.0:
+        return bad
     scale = ex["mfm_ekin"]
     if sim.accel is not None:
         a_ext = st.a - ex["mfm_ah"]
         L = st.V ** (1.0 / sim.dim)
         scale = np.maximum(scale, np.sqrt(np.sum(a_ext * a_ext, axis=1)) * L)
-    return ((uE < eta * scale) & (uE < KAPPA * uA)) | ~(uE > 0)
+    return ((uE < eta * scale) & (uE < uA)) | bad
 
 
 def step(scheme, sim, dt):
+    """One conserved-variable KDK step of size dt (module docstring); returns the diagnostics."""
     st = sim.state
     g = sim.gamma
-    eta = scheme.params["cold_switch"]
+    eta = float(scheme.params["cold_switch"])
     ex = st.extra
     if "mfm_uE" not in ex:
         ex["mfm_uE"] = st.u.copy()
@@ -48,7 +97,7 @@ def step(scheme, sim, dt):
     with threads_for(st.n):
         hdt = 0.5 * dt
         mv = ~st.fixed
-        v, uE = kick(sim, st.v, ex["mfm_uE"], hdt, mv)
+        v, uE = _kick(sim, st.v, ex["mfm_uE"], hdt, mv)
         if mv.all():
             st.x = st.x + dt * v
         else:
@@ -57,23 +106,27 @@ def step(scheme, sim, dt):
             st.x = sim.box.wrap(st.x)
         if sim.box is not None:
             check_inside(sim.box, st.x, sim.t + dt)
-        vp, uEp = kick(sim, v, uE, hdt, mv)
+        # predicted state of the evaluation (the mode from the last rho: only P of the
+        # entropy-mode particles is recomputed from A at the new density)
+        vp, uEp = _kick(sim, v, uE, hdt, mv)
         A = ex["mfm_A"]
         uAp = A * st.rho ** (g - 1.0) / (g - 1.0)
-        ent = modes(sim, uEp, eta, uAp)
+        ent = entropy_mode(sim, uEp, uAp, eta)
         scheme._entropy_mode = (ent, A)
         up = np.where(ent, uAp, uEp)
         st.v = v
+        # Newton start for H (the engine's rule)
         st.H = st.H * np.clip(1.0 + dt * st.dH / st.H, 0.8, 1.25)
         info = sim.evaluate(st.x, vp, up, st.V, st.alpha_visc, sim.t + dt)
-        v1, uE1 = kick(sim, v, uE, hdt, mv)
+        v1, uE1 = _kick(sim, v, uE, hdt, mv)
         rho = st.rho
         uA = A * rho ** (g - 1.0) / (g - 1.0)
-        ent = modes(sim, uE1, eta, uA)
+        ent = entropy_mode(sim, uE1, uA, eta)
         u1 = np.where(ent, uA, uE1)
         ex["mfm_A"] = np.where(ent, A, (g - 1.0) * u1 / rho ** (g - 1.0))
         ex["mfm_uE"] = uE1
         st.v, st.u = v1, u1
     info = dict(info)
-    info["entropy_mode"] = float(np.sum(ent))
+    info["entropy_mode"] = float(np.count_nonzero(ent))
+    info["floor_energy"] = float(np.sum(st.m * (u1 - uE1)))
     return info

@@ -2,9 +2,11 @@ r"""Meshless finite mass (MFM; Hopkins 2015, MNRAS 450, 53; Lanson & Vila 2008, 
 Anal. 46, 1912 and 1935): a Godunov scheme on the partition-of-unity volumes of the particles.
 
 A flavour of the shared engine (SWIFT keeps MFM as a hydro flavour beside SPH the same way):
-the engine solves H from the neighbour number (``adaptive_h``), owns the pair list, the KDK
-leapfrog and the time step; this module supplies one evaluation = three numba passes over the
-engine's symmetric Verlet list (every row computed in parallel, no writes to other rows).
+the engine solves H from the neighbour number (``adaptive_h``), owns the pair list and the time
+step; this module supplies one evaluation = three numba passes over the engine's symmetric
+Verlet list (every row computed in parallel, no writes to other rows), and the scheme's
+``step`` hook advances the conserved variables (:mod:`meshless.hydro.mfm.integrate`: momentum
+and total energy kicked by the face fluxes, a cold-flow entropy floor).
 
 1. Geometry (per particle, j with r_ij < H_i, self included; Hopkins 2015 eqs. 5-7):
 
@@ -16,9 +18,13 @@ engine's symmetric Verlet list (every row computed in parallel, no writes to oth
    2e-3, ... until N_cond < cond_max (the GIZMO remedy; docs/methods/mfm.md).
 2. Gradients (Lanson & Vila 2008; Hopkins 2015 eq. 6) of rho, P, v:
    grad f_i = B_i sum_j (f_j - f_i) dx_ji W_ij(H_i) -- exact for linear fields where E is
-   not regularised -- then the cell-wise limiter (Hopkins 2015 App. B; GIZMO's form):
-   grad f_i <- alpha grad f_i, alpha = min(1, min(f_max - f_i, f_i - f_min) / (a h_lim |grad f_i|)),
-   f_min/max over i and its face neighbours, h_lim = max(H_i, max_j r_ij), a = ``cell_reach``.
+   not regularised; :func:`meshless.estimators.lv_sum` / ``lv_apply``, the project's one copy --
+   then the cell-wise limiter (Hopkins 2015 App. B; GIZMO's ``local_slopelimiter``):
+   grad f_i <- alpha grad f_i, alpha = min(1, min(d_lo + s d_hi, d_hi) / (a h_lim |grad f_i|)),
+   d_lo <= d_hi the distances of f_i to f_max and f_min over i and its face neighbours,
+   s = ``overshoot`` (GIZMO's pure-hydro tolerance 0.1), h_lim = H_i (``cell_length``
+   "support", GIZMO's pure hydro) or max(H_i, max_j r_ij) ("reach"), a = ``cell_reach``; rho and
+   P also stay positive over the longest face distance (GIZMO's ``pos_preserve``).
 3. Faces (pairs with r_ij < max(H_i, H_j)):
 
        A_ij = X_i B_i dx_ji W_ij(H_i) + X_j B_j dx_ji W_ij(H_j),  X = V   (Hopkins 2015 sect. 2.3)
@@ -27,8 +33,10 @@ engine's symmetric Verlet list (every row computed in parallel, no writes to oth
    large-volume-contrast weights; the SPH-like face |A| = -(X_i V_i W'_ij(H_i) + X_j V_j
    W'_ij(H_j)) along dx_ji when A . dx_ji <= 0, GIZMO's upwind guard). Face at
    x_ij = x_i + H_i/(H_i + H_j) dx_ji moving with v_ij = v_i + H_i/(H_i + H_j) (v_j - v_i)
-   (SWIFT); rho, P, v reconstructed there from both sides and limited pairwise (Hopkins 2015
-   App. B, psi1, psi2); the 1D Riemann problem along n = A/|A| in the face frame gives the star
+   (SWIFT); rho, P and the normal velocity v . n (``limit_velocity="normal"``; "components":
+   each component, as GIZMO and SWIFT) reconstructed there from both sides and limited pairwise
+   (Hopkins 2015 App. B, psi1, psi2); the 1D Riemann problem along n = A/|A| in the face frame
+   gives the star
    pressure P* and contact speed S* (:mod:`meshless.hydro.mfm.riemann`); the MFM fluxes out of i
    (Hopkins 2015 sec. 2.5; no mass flux) are
 
@@ -36,10 +44,15 @@ engine's symmetric Verlet list (every row computed in parallel, no writes to oth
 
    m_i dv_i/dt = -sum_j F_p,ij,   m_i du_i/dt = -sum_j (F_E,ij - v_i . F_p,ij).
 
+   The pass also returns dE_i = -sum_j F_E,ij (the total-energy rate the conserved kicks use)
+   and e_i = max_j |v_j - v_i|^2 / 2 (the cold-flow switch). A particle in entropy mode
+   (:mod:`~meshless.hydro.mfm.integrate`) enters with P_i = A_i rho_i^gamma from its entropy.
+
 Each pair is computed in its canonical order (a, b) = (min(i, j), max(i, j)) in both rows, so
 F_ji = -F_ij bitwise: momentum is conserved to round-off, masses never change, and
-sum_i (m_i v_i . dv_i/dt + m_i du_i/dt) = -sum_ij F_E,ij = 0 exactly (the KDK leapfrog then
-conserves total energy to O(dt^2)). Every choice with its source: docs/methods/mfm.md.
+sum_i (m_i v_i . dv_i/dt + m_i du_i/dt) = -sum_ij F_E,ij = 0 exactly; the conserved-variable
+kicks then keep total energy to round-off at any step (the engine's (v, u) leapfrog,
+``integrator="leapfrog"``, to O(dt^2)). Every choice with its source: docs/methods/mfm.md.
 """
 from __future__ import annotations
 
@@ -47,7 +60,7 @@ import numpy as np
 from numba import njit, prange
 
 from meshless import kernels as _kernels
-from meshless.estimators import _invert
+from meshless.estimators import _invert, lv_apply, lv_moments, lv_sum
 from meshless.hydro.mfm.riemann import SOLVERS, exact_star, solve_star
 from meshless.hydro.scheme import Scheme, register
 from meshless.hydro.pairkernels import _box_arrays, _powd, _sep
@@ -88,21 +101,11 @@ def _geometry_row(i, x, H, indptr, indices, L, per, kid, cond_max, omega, fgh, B
         w, dw = _kernels.shape(kid, dim, qq)
         s += w
         sh += dim * w + qq * dw
-        E[0, 0] += d0 * d0 * w
-        if dim > 1:
-            E[0, 1] += d0 * d1 * w
-            E[1, 1] += d1 * d1 * w
-        if dim > 2:
-            E[0, 2] += d0 * d2 * w
-            E[1, 2] += d1 * d2 * w
-            E[2, 2] += d2 * d2 * w
+        lv_moments(E, d0, d1, d2, w)
     omega[i] = nw * s
     # H/(d omega) d omega/dH = -(sum (d w + q w')) / (d sum w)
     fgh[i] = 1.0 / (1.0 - sh / (dim * s))
     tr = 0.0
-    for a in range(dim):
-        for b in range(a):
-            E[a, b] = E[b, a]
     for a in range(dim):
         for b in range(dim):
             E[a, b] *= nw
@@ -182,22 +185,13 @@ def _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad)
             w, _ = _kernels.shape(kid, dim, r * ih)
             w *= nw
             for c in range(k):
-                df = (q[j, c] - q[i, c]) * w
-                acc[c, 0] += df * d0
-                acc[c, 1] += df * d1
-                acc[c, 2] += df * d2
+                lv_sum(acc, c, (q[j, c] - q[i, c]) * w, d0, d1, d2)
     reach = lim[0]
     stol = lim[1]
     dmax = Hi if Hi > rmax else rmax
     hlim = dmax if lim[2] > 0.0 else Hi
     for c in range(k):
-        g2 = 0.0
-        for a in range(dim):
-            s = 0.0
-            for b in range(dim):
-                s += B[i, a, b] * acc[c, b]
-            grad[i, c, a] = s
-            g2 += s * s
+        g2 = lv_apply(B[i], acc, c, dim, grad[i, c])
         for a in range(dim, 3):
             grad[i, c, a] = 0.0
         if limit and g2 > 0.0:
@@ -233,22 +227,28 @@ def _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad)
 @njit(cache=True, inline="always")
 def _pair_limit(qi, qj, qrec, frac, psi1, psi2, positive):
     """Pairwise limiter of Hopkins 2015 App. B (as SWIFT writes it): the face value of q
-    reconstructed from i (``qrec``) is kept within [min - psi1 |dq|, max + psi1 |dq|] and within
-    psi2 |dq| of the linear interpolant qbar = qi + frac (qj - qi) on the side of qj.
-    ``positive``: the lower bound is shrunk geometrically instead of crossing zero."""
+    reconstructed from i (``qrec``) is kept within [min - psi1 |dq|, max + psi1 |dq|] and, when
+    psi2 >= 0, within psi2 |dq| of the linear interpolant qbar = qi + frac (qj - qi) on the side
+    of qj (psi2 < 0: no interpolant bound, docs/methods/mfm.md). ``positive``: the lower bound
+    is shrunk geometrically instead of crossing zero."""
     dq = abs(qi - qj)
     d1 = psi1 * dq
-    d2 = psi2 * dq
     if qi < qj:
         lo = qi - d1
         if positive and lo <= 0.0 < qi:
             lo = qi / (1.0 + d1 / qi)
-        t = qi + frac * (qj - qi) + d2
+        t = qj + d1
+        if psi2 >= 0.0:
+            t = qi + frac * (qj - qi) + psi2 * dq
         if qrec < t:
             t = qrec
         return lo if t < lo else t
     hi = qi + d1
-    t = qi + frac * (qj - qi) - d2
+    t = qj - d1
+    if positive and t <= 0.0 < qj:
+        t = qj / (1.0 + d1 / qj)
+    if psi2 >= 0.0:
+        t = qi + frac * (qj - qi) - psi2 * dq
     if qrec > t:
         t = qrec
     return hi if t > hi else t
@@ -629,9 +629,18 @@ class MFM(Scheme):
     --------------------------------------
     riemann : "hllc" (default; Toro 2009 sec. 10.6, the exact solver where its star pressure
         vanishes) or "exact" (Toro ch. 4 on :mod:`meshless.reference.riemann`'s functions)
-    psi1, psi2 : pairwise limiter constants (Hopkins 2015 App. B; 0.5, 0.25 as the paper and
-        SWIFT; GIZMO's code uses psi2 = 0.375)
+    psi1, psi2 : pairwise limiter constants (Hopkins 2015 App. B; 0.5 and GIZMO's 0.375; the
+        paper and SWIFT use psi2 = 0.25)
     cell_reach : a of the cell-wise limiter (0.25, GIZMO's; SWIFT's limiter is a ~ 1)
+    overshoot : s, the cell-wise limiter's overshoot tolerance (0.1, GIZMO's pure hydro; 0: none)
+    cell_length : "support" (h_lim = H_i, GIZMO's pure hydro; default) or "reach"
+        (max(H_i, max_j r_ij), GIZMO with self-gravity)
+    limit_velocity : "normal" (reconstruct and limit v . n, the Riemann problem's velocity;
+        default) or "components" (each component, GIZMO and SWIFT)
+    integrator : "conserved" (momentum and total energy kicked by the fluxes, energy to
+        round-off; default) or "leapfrog" (the engine's KDK on v and u, energy to O(dt^2))
+    cold_switch : eta of the cold-flow entropy floor (1e-2; 0: only where u would be <= 0),
+        :mod:`meshless.hydro.mfm.integrate`
     cond_max : N_cond above which E is regularised (100, SWIFT's threshold)
     volume_correction : SWIFT's large-volume-contrast face weights (True)
     face : "weighted" (x_i + H_i/(H_i + H_j) x_ji, SWIFT; default) or "midpoint" (GIZMO)
@@ -649,12 +658,12 @@ class MFM(Scheme):
     uses_viscosity = False
     #: the face states and the Riemann solver assume the ideal gas
     general_eos = False
-    default_neighbours = {1: 4.0, 2: 20.0, 3: 32.0}
-    defaults = {"riemann": "hllc", "psi1": 0.5, "psi2": 0.25, "cell_reach": 0.25,
+    default_neighbours = {1: 4.0, 2: 16.0, 3: 32.0}
+    defaults = {"riemann": "hllc", "psi1": 0.5, "psi2": None, "cell_reach": 0.25,
                 "cond_max": 100.0, "volume_correction": True, "limiter": True,
                 "reconstruction": "linear", "face": "weighted", "entropic_below": 0.0,
-                "integrator": "conserved", "cold_switch": 1e-2, "overshoot": 0.1,
-                "cell_length": "support", "limit_velocity": "normal"}
+                "overshoot": 0.1, "cell_length": "support", "limit_velocity": "normal",
+                "integrator": "conserved", "cold_switch": 1e-2}
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -662,9 +671,12 @@ class MFM(Scheme):
         if p["riemann"] not in SOLVERS:
             raise ValueError(f"mfm riemann={p['riemann']!r}: choose one of {', '.join(SOLVERS)}")
         for name in ("psi1", "psi2"):
-            if not (np.isfinite(p[name]) and p[name] >= 0):
+            if name == "psi2" and p[name] is None:
+                continue
+            if not (isinstance(p[name], (int, float)) and np.isfinite(p[name]) and p[name] >= 0):
                 raise ValueError(f"mfm {name}={p[name]!r} must be a finite number >= 0 "
-                                 "(Hopkins 2015 App. B uses psi1 = 0.5, psi2 = 0.25)")
+                                 "(Hopkins 2015 App. B uses psi1 = 0.5, psi2 = 0.25; psi2=None: "
+                                 "no interpolant bound)")
         if not (np.isfinite(p["cell_reach"]) and p["cell_reach"] > 0):
             raise ValueError(f"mfm cell_reach={p['cell_reach']!r} must be > 0 (GIZMO: 0.25)")
         if not (p["cond_max"] > 1):
@@ -679,6 +691,21 @@ class MFM(Scheme):
         if p["reconstruction"] not in ("linear", "constant"):
             raise ValueError(f"mfm reconstruction={p['reconstruction']!r}: choose 'linear' "
                              "(second order) or 'constant' (first order)")
+        if not (np.isfinite(p["overshoot"]) and p["overshoot"] >= 0):
+            raise ValueError(f"mfm overshoot={p['overshoot']!r} must be a finite number >= 0 "
+                             "(GIZMO's pure-hydro tolerance: 0.1; 0: none)")
+        if p["cell_length"] not in ("support", "reach"):
+            raise ValueError(f"mfm cell_length={p['cell_length']!r}: choose 'support' (h_lim = "
+                             "H_i, GIZMO's pure hydro) or 'reach' (max(H_i, max_j r_ij))")
+        if p["limit_velocity"] not in ("normal", "components"):
+            raise ValueError(f"mfm limit_velocity={p['limit_velocity']!r}: choose 'normal' (v . n, "
+                             "the Riemann problem's velocity) or 'components'")
+        if p["integrator"] not in ("conserved", "leapfrog"):
+            raise ValueError(f"mfm integrator={p['integrator']!r}: choose 'conserved' (momentum "
+                             "and total energy, round-off) or 'leapfrog' (the engine's, on v, u)")
+        if not (np.isfinite(p["cold_switch"]) and p["cold_switch"] >= 0):
+            raise ValueError(f"mfm cold_switch={p['cold_switch']!r} must be a finite number >= 0 "
+                             "(1e-2 default; 0: the entropy floor only where u_E <= 0)")
 
     def step(self, sim, dt):
         """The conserved-variable KDK of :mod:`meshless.hydro.mfm.integrate` (``integrator=
@@ -725,7 +752,8 @@ class MFM(Scheme):
                   sim.gamma, float(p["cond_max"]), lim,
                   np.array([float(p["cell_reach"]), float(p["overshoot"]),
                             1.0 if p["cell_length"] == "reach" else 0.0]),
-                  float(p["psi1"]) if lim else big, float(p["psi2"]) if lim else big,
+                  float(p["psi1"]) if lim else big,
+                  (-1.0 if p["psi2"] is None else float(p["psi2"])) if lim else big,
                   bool(p["volume_correction"]), SOLVERS[p["riemann"]],
                   p["reconstruction"] == "constant", p["face"] == "midpoint",
                   float(p["entropic_below"]), p["limit_velocity"] == "normal", omega, fgh, B, ncond, reg, q, grad, c, F, dU,
