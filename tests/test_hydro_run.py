@@ -47,8 +47,22 @@ def test_restart_is_bitwise(tmp_path, scheme):
 
 
 def test_time_step_collapse_names_the_particle():
-    with pytest.raises(ValueError, match=r"time step collapsed.*particle \d+"):
+    """A step 1e-12 below the run's time scale is a collapse (a Breakdown naming the particle
+    that limits dt); a huge t_end is not a collapse but the step budget (issue 17)."""
+    from meshless.errors import Breakdown
+    for engine in ("python", "compiled"):
+        sim = hydro.Simulation(random_problem(), "ssph", neighbours=20, engine=engine)
+        sim.advance_to(2 * sim.dt_next)
+        sim.dt_next = 1e-15 * sim.dt_next
+        with pytest.raises(Breakdown, match=r"time step collapsed to dt=.* limited by particle \d+") as e:
+            sim.advance_to(1.0)
+        assert e.value.quantity == "dt" and e.value.particle == sim.dt_limiter >= 0
+    with pytest.raises(ValueError, match=r"projects .* more steps to t_end=1e\+13, above step_budget"):
         hydro.run(random_problem(t_end=1e13), scheme="ssph", neighbours=20, progress=False)
+    # a fixed dt is held to the budget too (1e9 steps, known at once)
+    with pytest.raises(ValueError, match=r"projects 1e\+09 more steps .* set by the fixed dt"):
+        hydro.run(random_problem(t_end=1.0), scheme="ssph", neighbours=20, dt=1e-9,
+                  progress=False)
 
 
 def test_walls_stay_fixed_and_gravity_adds_momentum():
@@ -77,3 +91,24 @@ def test_cli_writes_npz(tmp_path):
     assert meta["t"] == 0.02 and meta["scheme"]["name"] == "ssph" and meta["problem"] == "sod"
     snap, smeta = io.load_snapshot(tmp_path / "snapshot_000.npz")
     assert smeta["t"] == 0.01 and snap["x"].shape == arrays["x"].shape
+
+
+def test_an_infinite_time_step_says_why():
+    """dt = inf is never reported as a 'collapse' (issue 17): every particle fixed is named as
+    such; a zero signal speed (a stiffened gas below its floor, p + p_inf <= 0, so c = 0) names
+    the particle and the equation of state's floor."""
+    from meshless.hydro.eos import StiffenedGas
+    prob = problems.get("sod", n=60)
+    prob.fixed = np.ones(len(prob.m), dtype=bool)
+    with pytest.raises(ValueError, match="every particle of the problem is fixed"):
+        hydro.run(prob, scheme="ssph", progress=False)
+    n = 64
+    box = Box([0.0], [1.0], periodic=True)
+    eos = StiffenedGas(7.0, 100.0)
+    cold = SimpleNamespace(box=box, x=(np.arange(n) + 0.5)[:, None] / n, v=np.zeros((n, 1)),
+                           m=np.full(n, 1.0 / n), u=np.full(n, 0.5 * eos.internal_energy(1.0, -100.0)),
+                           gamma=7.0, eos=eos, t_end=0.1, fixed=None, accel=None, rho=None,
+                           name="tension")
+    with pytest.raises(ValueError, match=r"signal speed is 0 .*p \+ p_inf <= 0") as e:
+        hydro.run(cold, scheme="ssph", progress=False)
+    assert "collapsed to dt=inf" in str(e.value) and e.value.particle is not None
