@@ -43,16 +43,16 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
                "ydisph": (0.1835, 0.1087, 0.08432, 1.133),
                "ve": (0.1698, 0.1116, 0.0886, 0.945),
                "spsph": (0.166, 0.1106, 0.09012, 0.889),
-               "mfm": (0.1722, 0.0738, 0.04392, 1.979),
+               "mfm": (0.1269, 0.0620, 0.03338, 1.916),
                "efg": (0.2476, 0.2405, 0.1995, 0.296)}
 #: mean |E0| of the Gresho particles (r < 0.4) at t = 1, n = 32
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
-               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01403, "efg": 0.2708}
+               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2708}
 #: break-up time of the disc in orbits (shear.md; efg: unsupported). mfm's is its Sigma
 #: criterion (its 20-neighbour number density on the sheared lattice, docs/methods/mfm.md):
-#: its velocity error stays below 0.01 to 1.55 orbits, later than every SPH variant's
+#: its velocity error stays below 0.01 to 1.6 orbits, later than every SPH variant's
 MEASURED_BREAK = {"ssph": 0.5634, "ssph-ac": 0.5615, "disph": 0.3614, "ydisph": 0.4452,
-                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.3765, "efg": None}
+                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.2670, "efg": None}
 
 
 def check_gresho(scheme):

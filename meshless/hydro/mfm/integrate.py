@@ -49,7 +49,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from meshless.errors import Breakdown
+from meshless.hydro.external import ARRAY, NONE, compiled_form
 from meshless.hydro.pairkernels import threads_for
+from meshless.hydro.stages import finish
 from meshless.hydro.state import check_inside
 
 __all__ = ["step", "entropy_mode"]
@@ -74,7 +77,7 @@ def entropy_mode(sim, uE, uA, eta):
     """The particles whose pressure follows their entropy (module docstring, "cold flows")."""
     st = sim.state
     ex = st.extra
-    bad = ~(uE > 0.0)
+    bad = ~(uE > 0.0) & ~st.fixed
     if not eta > 0.0:
         return bad
     scale = ex["mfm_ekin"]
@@ -82,11 +85,65 @@ def entropy_mode(sim, uE, uA, eta):
         a_ext = st.a - ex["mfm_ah"]
         L = st.V ** (1.0 / sim.dim)
         scale = np.maximum(scale, np.sqrt(np.sum(a_ext * a_ext, axis=1)) * L)
-    return ((uE < eta * scale) & (uE < uA)) | bad
+    return ((uE < eta * scale) & (uE < uA) & ~st.fixed) | bad
+
+
+def _evaluate(scheme, sim, x, v, u, t):
+    """The engine's evaluation stage for a scheme with its own step (the context offers no
+    engine call): H from the neighbour number, the scheme's rates, the external acceleration,
+    fixed particles frozen (:func:`meshless.hydro.stages.finish`); writes H, rho, p, c, V, Z, y,
+    a, du, dH of the state and returns the Evaluation and the end state's (h, vsig) for the
+    engine's CFL step (vsig raised to sqrt(h |a|) where the acceleration limits the step: the
+    engine's dt <= cfl sqrt(h / |a|), which it applies to its own leapfrog only)."""
+    st = sim.state
+    n, dim = x.shape
+    mv = ~st.fixed
+    if np.any(u[mv] <= 0) or not np.all(np.isfinite(u)):
+        bad = np.flatnonzero(~(u > 0) & mv)
+        i = int(bad[0]) if bad.size else int(np.flatnonzero(~np.isfinite(u))[0])
+        raise Breakdown(f"internal energy of particle {i} is {u[i]!r} at t={t!r} "
+                        f"(x={x[i].tolist()}, v={v[i].tolist()}); the time step is too large "
+                        "for this flow: lower cfl", t=t, particle=i, quantity="u",
+                        value=float(u[i]))
+    try:
+        st.H = sim.pairs.solve_H(x, st.H, sim.n_ngb, sim.kid, sim.Zt)
+    except Breakdown as exc:
+        if exc.t is None:
+            exc.t = float(t)
+        raise
+    out = scheme.evaluate(sim, x, v, u, st.V, st.alpha_visc, t)
+    if sim.accel is None:
+        akind, aprm, ext = NONE, np.zeros(1), np.zeros((0, dim))
+    else:
+        form = compiled_form(sim.accel)
+        if form is not None:
+            akind, aprm, ext = form[0], form[1], np.zeros((0, dim))
+        else:
+            akind, aprm = ARRAY, np.zeros(1)
+            ext = np.ascontiguousarray(np.asarray(sim.accel(x, t), dtype=float).reshape(x.shape))
+    h = np.ascontiguousarray(out.h, dtype=float)
+    vsig = np.ascontiguousarray(out.vsig, dtype=float)
+    a = np.empty((n, dim))
+    du = np.empty(n)
+    dti = np.empty(n)
+    finish(np.ascontiguousarray(out.F, dtype=float), np.ascontiguousarray(out.dU),
+           st.m, x, float(t), akind, aprm, ext, st.fixed, np.zeros(n), np.zeros((0, n)),
+           sim.cfl, h, vsig, a, du, dti)
+    ex = st.extra
+    if st.fixed.any():
+        ex["mfm_ah"][st.fixed] = 0.0
+        ex["mfm_de"][st.fixed] = 0.0
+    st.rho, st.p, st.c = out.rho, out.P, out.c
+    st.V, st.Z, st.y = out.V, out.Z, out.y
+    st.a, st.du, st.dH = a, du, np.zeros(n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vsig_dt = np.where(dti > 0, sim.cfl * h / dti, vsig)
+    return out, h, np.maximum(vsig, vsig_dt)
 
 
 def step(scheme, sim, dt):
-    """One conserved-variable KDK step of size dt (module docstring); returns the diagnostics."""
+    """One conserved-variable KDK step of size dt (module docstring); returns the diagnostics
+    with the end state's ``h`` and ``vsig`` (the engine takes the next step from them)."""
     st = sim.state
     g = sim.gamma
     eta = float(scheme.params["cold_switch"])
@@ -94,6 +151,7 @@ def step(scheme, sim, dt):
     if "mfm_uE" not in ex:
         ex["mfm_uE"] = st.u.copy()
         ex["mfm_A"] = (g - 1.0) * st.u / st.rho ** (g - 1.0)
+    t1 = sim.t + dt
     with threads_for(st.n):
         hdt = 0.5 * dt
         mv = ~st.fixed
@@ -105,7 +163,7 @@ def step(scheme, sim, dt):
         if sim.box is not None and sim.box.periodic.any():
             st.x = sim.box.wrap(st.x)
         if sim.box is not None:
-            check_inside(sim.box, st.x, sim.t + dt)
+            check_inside(sim.box, st.x, t1)
         # predicted state of the evaluation (the mode from the last rho: only P of the
         # entropy-mode particles is recomputed from A at the new density)
         vp, uEp = _kick(sim, v, uE, hdt, mv)
@@ -117,7 +175,7 @@ def step(scheme, sim, dt):
         st.v = v
         # Newton start for H (the engine's rule)
         st.H = st.H * np.clip(1.0 + dt * st.dH / st.H, 0.8, 1.25)
-        info = sim.evaluate(st.x, vp, up, st.V, st.alpha_visc, sim.t + dt)
+        out, h, vsig = _evaluate(scheme, sim, st.x, vp, up, t1)
         v1, uE1 = _kick(sim, v, uE, hdt, mv)
         rho = st.rho
         uA = A * rho ** (g - 1.0) / (g - 1.0)
@@ -126,7 +184,8 @@ def step(scheme, sim, dt):
         ex["mfm_A"] = np.where(ent, A, (g - 1.0) * u1 / rho ** (g - 1.0))
         ex["mfm_uE"] = uE1
         st.v, st.u = v1, u1
-    info = dict(info)
+    info = dict(out.info or {})
     info["entropy_mode"] = float(np.count_nonzero(ent))
     info["floor_energy"] = float(np.sum(st.m * (u1 - uE1)))
+    info["h"], info["vsig"] = h, vsig
     return info
