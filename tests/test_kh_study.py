@@ -40,7 +40,7 @@ def grid_M(t):
 
 #: measured M(t = 1) at 48^2, flow settings (the quick study's kh_M table), and the status
 MEASURED_M1 = {"ssph": 0.03935, "ssph-ac": 0.03745, "disph": 0.05332, "ydisph": 0.05231,
-               "ve": 0.0511, "spsph": 0.05266, "mfm": 0.0377, "efg": 0.01079}
+               "ve": 0.0511, "spsph": 0.05266, "mfm": 0.04532, "efg": 0.01079}
 
 
 def test_grid_reference_value():
@@ -73,9 +73,9 @@ def test_kh_every_scheme_pinned(scheme):
     print(f"KH 48^2 {scheme}: status {r['status']}, M(1) {M1}, ratio {M1 and M1 / g}")
     assert r["status"] == "ok"
     assert M1 == pytest.approx(MEASURED_M1[scheme], rel=0.1)
-    if scheme in ("ydisph", "ve", "spsph"):        # the DISPH family: within 20% too
-        assert abs(M1 / g - 1.0) < 0.2
-    if scheme in ("ssph-ac", "mfm", "efg"):        # below the grid like ssph
+    if scheme in ("ydisph", "ve", "spsph", "mfm"):  # the DISPH family, mfm (issue 20; 0.96
+        assert abs(M1 / g - 1.0) < 0.2              # measured): within 20% too
+    if scheme in ("ssph-ac", "efg"):               # below the grid like ssph
         assert M1 / g < 0.9
 
 

@@ -249,7 +249,7 @@ def test_contact_blip_five_times_smaller_than_ssph():
 
 def test_square_shape_error_n24():
     """The square test at n = 24, t = 2 (measured: ssph 0.227, mfm 0.258, mfm with the entropic
-    energy switch 0.173). At this resolution the default (Riemann) energy flux of MFM diffuses
+    energy switch 0.147). At this resolution the default (Riemann) energy flux of MFM diffuses
     entropy across the contact during the start-up transient (the kernel-smoothed density is out
     of pressure equilibrium at t = 0), so its shape error is NOT below ssph's; the entropic
     switch of GIZMO (``entropic_below=0.5``) is, at the price of the 1D contact blip
@@ -266,7 +266,7 @@ def test_square_entropic_switch_below_ssph_n24():
     e = prob.measure(res.state, t=2.0)["shape_error"]
     s = measure("square", "ssph", 2.0, n=24)["shape_error"]
     print(f"square n=24 t=2 shape error: mfm entropic {e:.4f}, ssph {s:.4f}")
-    assert e < s and e == pytest.approx(0.173, rel=0.1)
+    assert e < s and e == pytest.approx(0.147, rel=0.1)      # issue 7: 0.173
 
 
 @pytest.mark.slow
@@ -303,7 +303,7 @@ def test_strong_shock_no_density_spike_n200(ngb):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("ngb,l1", [(4, 0.0641), (5, 0.0630), (8, 0.0975), (10, 0.109)])
+@pytest.mark.parametrize("ngb,l1", [(4, 0.0501), (5, 0.0533), (8, 0.0890), (10, 0.0999)])
 def test_strong_shock_n400(ngb, l1):
     m = measure("strong_shock", "mfm", neighbours=ngb, n=400)
     assert m["rho_max"] < 1.5 * 6.0

@@ -35,9 +35,10 @@ and total energy kicked by the face fluxes, a cold-flow entropy floor).
    x_ij = x_i + H_i/(H_i + H_j) dx_ji moving with v_ij = v_i + H_i/(H_i + H_j) (v_j - v_i)
    (SWIFT); rho, P and the normal velocity v . n (``limit_velocity="normal"``; "components":
    each component, as GIZMO and SWIFT) reconstructed there from both sides and limited pairwise
-   (Hopkins 2015 App. B, psi1, psi2); the 1D Riemann problem along n = A/|A| in the face frame
-   gives the star
-   pressure P* and contact speed S* (:mod:`meshless.hydro.mfm.riemann`); the MFM fluxes out of i
+   (Hopkins 2015 App. B: within psi1 |dq| of the pair's range and, with psi2 set, within
+   psi2 |dq| of the linear interpolant); the 1D Riemann problem along n = A/|A| in the face
+   frame gives the star pressure P* and contact speed S* (:mod:`meshless.hydro.mfm.riemann`);
+   the MFM fluxes out of i
    (Hopkins 2015 sec. 2.5; no mass flux) are
 
        F_p,ij = P* A_ij,      F_E,ij = P* (S* + v_ij . n) |A_ij|,
@@ -623,14 +624,15 @@ def gradients(x, H, f, box=None, kernel="cubic", cond_max=100.0, limit=False, re
 class MFM(Scheme):
     """Meshless finite mass (Hopkins 2015), a flavour with its own face loop (module docstring).
 
-    Default neighbours (cubic spline): 1D 4, 2D 20, 3D 32 (docs/methods/mfm.md, measured).
+    Default neighbours (cubic spline): 1D 4, 2D 16, 3D 32 (docs/methods/mfm.md, measured).
 
     Parameters (keywords of ``hydro.run``)
     --------------------------------------
     riemann : "hllc" (default; Toro 2009 sec. 10.6, the exact solver where its star pressure
         vanishes) or "exact" (Toro ch. 4 on :mod:`meshless.reference.riemann`'s functions)
-    psi1, psi2 : pairwise limiter constants (Hopkins 2015 App. B; 0.5 and GIZMO's 0.375; the
-        paper and SWIFT use psi2 = 0.25)
+    psi1, psi2 : pairwise limiter constants (Hopkins 2015 App. B; psi1 = 0.5; psi2 = None: no
+        interpolant bound, default (measured, docs/methods/mfm.md sect. 2a); the paper and
+        SWIFT use psi2 = 0.25, GIZMO 0.375)
     cell_reach : a of the cell-wise limiter (0.25, GIZMO's; SWIFT's limiter is a ~ 1)
     overshoot : s, the cell-wise limiter's overshoot tolerance (0.1, GIZMO's pure hydro; 0: none)
     cell_length : "support" (h_lim = H_i, GIZMO's pure hydro; default) or "reach"
