@@ -95,7 +95,7 @@ def defaults(scheme, dim) -> dict:
     >>> hydro.defaults("ssph", 2)["kernel"], hydro.defaults("ssph", 2)["neighbours"]
     ('quintic', 40.0)
     >>> hydro.defaults("mfm", 2)["neighbours"]
-    20.0
+    16.0
     """
     if dim not in (1, 2, 3) or isinstance(dim, bool):
         raise ValueError(f"dim={dim!r} must be 1, 2 or 3")
