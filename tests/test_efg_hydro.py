@@ -162,6 +162,77 @@ def test_any_equation_of_state():
     assert a0 < 1e-12 and abs(rate) < 1e-14 * scale
 
 
+# ---------------------------------------------------------------------------- issue 19 terms
+def hourglass_sim(dim, n, mass="lu", seed=5, **kw):
+    """A random compressing, shearing state on a jittered set with the subzonal pressures
+    active: 1D (evolved xi) a random xi, 2D (geometric xi) the reference offsets set to zero so
+    that xi = the jitter's offsets from the cell centroids."""
+    x, box = jittered(dim, n, seed=seed)
+    rng = np.random.default_rng(1)
+    prob = uniform_problem(x, box, v=0.3 * rng.standard_normal(x.shape))
+    prob.u = prob.u * (1.0 + 0.3 * rng.random(x.shape[0]))
+    sim = Simulation(prob, scheme=EFG(mass=mass, tol=1e-12, **kw))
+    ex = sim.state.extra
+    if dim == 1:
+        ex["efg_xi"] = 0.05 * rng.standard_normal(x.shape) / n
+    else:
+        ex["efg_xi_ref"] = np.zeros_like(x)
+    return sim
+
+
+@pytest.mark.parametrize("dim,n", [(1, 48), (2, 14)])
+@pytest.mark.parametrize("mass", ["lu", "cg-ilu"])
+def test_subzonal_pressures_conserve(dim, n, mass):
+    # momentum every evaluation and the semi-discrete energy identity with the new term on
+    # (subcells.py: conservation holds for any field dp_r, the force and the heating share S1)
+    sim = hourglass_sim(dim, n, mass)
+    rate, scale = sim.rates_at()
+    st = sim.state
+    hg = sim.scheme
+    ev_dp = hg._stage(sim, hg._build(sim, st.x, st.V), st.x, st.v, st.u, st.V, None, None,
+                      True, hg._xi_geometric(sim, hg._build(sim, st.x, st.V)) if dim == 2
+                      else st.extra["efg_xi"])["dp"]
+    mom = np.abs((st.m[:, None] * st.a).sum(axis=0)).max() / np.abs(st.m[:, None] * st.a).sum()
+    print(f"{dim}D {mass}: |dp| / p up to {np.abs(ev_dp).max() / st.p.mean():.2e}; momentum "
+          f"{mom:.1e}, energy rate {rate:.1e} of {scale:.1e}")
+    assert np.abs(ev_dp).max() > 1e-3 * st.p.mean()          # the term is on
+    assert mom < 1e-15
+    assert abs(rate) < (1e-12 if mass == "cg-ilu" else 1e-14) * scale
+    # and off: the same state without the term has different accelerations
+    a_on = st.a.copy()
+    sim0 = hourglass_sim(dim, n, mass, hourglass=0)
+    sim0.rates_at()
+    assert np.abs(sim0.state.a - a_on).max() > 1e-6 * np.abs(a_on).max()
+
+
+@pytest.mark.parametrize("dim,n", [(1, 64), (2, 20)])
+def test_subcell_operator_identities(dim, n):
+    # S1: the subcells of a cell add up to the cell (internal sides cancel), the rows sum to
+    # zero (momentum), the subcell patch test (D_r = tr(A) omega_r for a linear field), and xi
+    # of a lattice is zero
+    x, box = jittered(dim, n)
+    N = x.shape[0]
+    l = (1.0 / N) ** (1.0 / dim)
+    ops = Operators(x, 2.0 * l * np.ones(N), box, np.full(N, 1.0 / N), 1, "cubic", "lu",
+                    1e-10, 100, subcells=True)
+    sub = ops.sub
+    c = np.random.default_rng(0).standard_normal((N, dim))
+    D = sum(ops.B[a] @ c[:, a] for a in range(dim))
+    Ds = sum(ops.Bsub[a] @ c[:, a] for a in range(dim))
+    add = np.abs(np.bincount(sub.cell, weights=Ds, minlength=N) - D).max() / np.abs(D).max()
+    rows = max(np.abs(b @ np.ones(N)).max() for b in ops.Bsub) / ops.faces.area.max()
+    A = np.arange(1.0, dim * dim + 1).reshape(dim, dim)
+    Dl = sum(ops.Bsub[a] @ (x @ A.T)[:, a] for a in range(dim))
+    inner = np.all((x > 0.25) & (x < 0.75), axis=1)[sub.cell]
+    patch = np.abs(Dl - np.trace(A) * sub.omega)[inner].max() / sub.omega.mean()
+    lat = lattice((n,) * dim, box)
+    xi_lat = np.abs(Operators(lat, 2.0 * l * np.ones(N), box, np.full(N, 1.0 / N), 1, "cubic",
+                              "lu", 1e-10, 100, subcells=True).sub.offset).max() / l
+    print(f"{dim}D: |sum_r D_r - D_K| {add:.1e}, |sum_I b_Ir| {rows:.1e}, patch {patch:.1e}, "
+          f"lattice offsets {xi_lat:.1e}")
+    assert add < 1e-13 and rows < 1e-13 and patch < 1e-11 and xi_lat < 1e-12
+
+
 @functools.lru_cache(maxsize=None)
 def sod_400():
     """Sod n = 400 with mass="lu": 600 steps (t ~ 0.22), L1 from the snapshot at t = 0.2."""
@@ -222,8 +293,10 @@ def test_sod_1d_pinned_and_particle_lumping_worse():
     order = convergence_order(1.0 / np.array([100, 400]), np.array([l1_100, l1_400]))
     print(f"Sod 1D L1(rho): n=100 {l1_100:.3e}, 400 {l1_400:.3e} (order {order:.2f}); n=100 "
           f"lumped {lumped:.3e}, particle {particle:.3e}")
-    assert l1_400 == pytest.approx(2.86e-3, rel=0.1)          # prototype 2.94e-3; ssph 5.78e-3
-    assert l1_100 == pytest.approx(9.70e-3, rel=0.1)
+    # issue 19 (limited edge viscosity, subzonal pressures): 2.45e-3 / 8.74e-3 (issue 9:
+    # 2.86e-3 / 9.70e-3; prototype 2.94e-3 at 400; ssph 5.78e-3)
+    assert l1_400 == pytest.approx(2.45e-3, rel=0.1)
+    assert l1_100 == pytest.approx(8.74e-3, rel=0.1)
     assert order > 0.85
     assert particle > 1.3 * l1_100 and lumped > 1.3 * l1_100
 
@@ -241,13 +314,36 @@ def test_sod_order_2_basis():
         run_efg(problems.get("sod", n=100), order=2, kappa=2.0, max_steps=1)
 
 
-def test_strong_shock_fails_by_particle_pairing():
-    # the measured failure (docs/methods/efg-hydro.md, known limits): on Toro's test 3 the
-    # post-shock particles pair up (the saw-tooth displacement has D_K = 0, so the evolved
-    # volumes do not resist it) until a midpoint cell collapses
-    prob = problems.get("strong_shock", n=100)
-    with pytest.raises(ValueError, match=r"efg: particle \d+ has u=.*V=np.float64\(-"):
-        run_efg(prob)
+def strong_shock(n, **kw):
+    prob = problems.get("strong_shock", n=n)
+    res, _ = run_efg(prob, **kw)
+    rho_max = float(prob.reference(res.state.x, res.t)["rho"].max())
+    l1 = prob.errors(res.state)["rho"]
+    E = res.log["energy"]
+    dE = float(np.abs(E - E[0]).max() / E[0])
+    print(f"Toro 3 n={n} {kw}: L1(rho) {l1:.4f}, max rho {res.state.rho.max():.3f} (exact "
+          f"{rho_max:.3f}), |dE|/E {dE:.1e}, t = {res.t}")
+    return res, l1, res.state.rho.max() / rho_max, dE
+
+
+def test_strong_shock_runs_with_the_subzonal_pressures():
+    # issue 19: the subzonal pressures (subcells.py) resist the pairing of the post-shock
+    # particles; measured n = 100: L1(rho) 0.128, max rho 1.15 x exact, |dE|/E 2e-16
+    res, l1, peak, dE = strong_shock(100)
+    assert res.t == pytest.approx(0.012) and l1 < 0.14 and peak < 1.2 and dE < 1e-14
+    # without them the particles pair up (the saw-tooth displacement changes no D_K) until a
+    # midpoint cell collapses (issue 9's measured failure, t ~ 0.003-0.007)
+    with pytest.raises(ValueError, match=r"efg: particle \d+ has u="):
+        run_efg(problems.get("strong_shock", n=100), hourglass=0)
+
+
+@pytest.mark.slow
+def test_strong_shock_400():
+    # the issue's floor: n = 400 no breakdown, max rho <= 1.5 x exact, L1(rho) <= 0.1; measured
+    # L1 0.0332, max rho 6.900 (1.15 x 5.999), |dE|/E 4e-16, 150 s
+    res, l1, peak, dE = strong_shock(400)
+    assert res.t == pytest.approx(0.012) and l1 <= 0.1 and peak <= 1.5 and dE < 1e-14
+    assert l1 == pytest.approx(0.0332, rel=0.1)
 
 
 @pytest.mark.slow

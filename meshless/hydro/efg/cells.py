@@ -65,6 +65,14 @@ class Faces:
         cell sum to zero up to round-off).
     volume : (N,) float
         Cell volumes |Omega_K| = sum_{f of K} |f| sep_f / (2 dim).
+    vpts : (nv, dim) float or None
+        2D only: the Voronoi vertices (circumcentres) that end the faces, wrapped into the box
+        (the corners of the subcells, :mod:`meshless.hydro.efg.subcells`).
+    fvert : (nf, 2) int64 or None
+        2D only: the two vertices of each face (rows of ``vpts``).
+    frel : (nf, 2, 2, dim) float or None
+        2D only: ``frel[f, s, j]`` = vertex j of face f minus the generator of side s (0: owner,
+        1: neighbour), in the frame where the face was built (no wrapping).
     """
 
     owner: np.ndarray
@@ -76,6 +84,9 @@ class Faces:
     qface: np.ndarray
     qn: np.ndarray
     volume: np.ndarray
+    vpts: np.ndarray | None = None
+    fvert: np.ndarray | None = None
+    frel: np.ndarray | None = None
 
     @property
     def n_faces(self) -> int:
@@ -232,7 +243,19 @@ def _cells_2d(x, box):
     qp = np.concatenate([v0 + (0.5 - g) * e, v0 + (0.5 + g) * e])
     qface = np.concatenate([np.arange(nf), np.arange(nf)])
     qn = np.concatenate([0.5 * an, 0.5 * an])
-    return _finish(x, box, P, orig, pa, pb, area, qp, qface, qn)
+    fc = _finish(x, box, P, orig, pa, pb, area, qp, qface, qn)
+    # the face end points (Voronoi vertices) for the subcells: unique triangles, and each
+    # vertex relative to both generators in the face's own frame
+    tri = np.concatenate([t[keep], s_[keep]])
+    uniq, inv = np.unique(tri, return_inverse=True)
+    fc.vpts = box.wrap(cc[uniq])
+    fc.fvert = inv.reshape(2, nf).T.astype(np.int64)
+    frel = np.empty((nf, 2, 2, 2))
+    for sd, gen in enumerate((P[pa], P[pb])):
+        frel[:, sd, 0] = v0 - gen
+        frel[:, sd, 1] = v1 - gen
+    fc.frel = frel
+    return fc
 
 
 def _cells_3d(x, box):

@@ -43,10 +43,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from meshless import kernels as _kernels
 from meshless import mls
-from meshless.hydro.efg import cells as efg_cells, mass as efg_mass
+
+from meshless.hydro.efg import cells as efg_cells, mass as efg_mass, subcells as efg_subcells
 from meshless.errors import Breakdown
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.scheme import Scheme, register
@@ -58,10 +60,40 @@ REBUILD_DEFAULT = {1: 0, 2: 10, 3: 10}
 #: ... and earlier, as soon as some volume has changed by more than this fraction since the
 #: last rebuild (frozen operators are first-order wrong in the deformation: strong compression)
 REBUILD_STRAIN = 0.05
+#: ... or as soon as some pair of face neighbours has moved by more than this fraction of its
+#: distance relative to each other (shear: the volumes do not see it)
+REBUILD_SHEAR = 0.05
 #: default support of the order-2 basis (order 1: kappa = 2, from the default neighbours)
 ORDER2_KAPPA = 2.5
 #: the smallest singular value of Phi below which the initial set is rejected
 MIN_SINGULAR = 1e-3
+#: merit factor k of the subzonal (hourglass) pressures (subcells.py, S2) and the reference of xi,
+#: per dimension (docs/methods/efg-hydro.md sec. 11); k = 0 switches them off
+HOURGLASS_DEFAULT = {1: 1.0, 2: 0.3, 3: 0.0}
+HOURGLASS_REF_DEFAULT = {1: "evolved", 2: "geometric", 3: "geometric"}
+
+
+def _vanleer(a, b):
+    """van Leer's harmonic mean of two slopes: 2 a b / (a + b) where they agree in sign, else 0
+    (van Leer 1977, J. Comput. Phys. 23, 276; = a for a = b)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = 2.0 * a * b / (a + b)
+    return np.where(a * b > 0.0, out, 0.0)
+
+
+def _minmod(a, b):
+    """minmod of two slopes: the smaller in magnitude where they agree in sign, else 0."""
+    return np.where(a * b > 0.0, np.sign(a) * np.minimum(np.abs(a), np.abs(b)), 0.0)
+
+
+#: limiters of the edge viscosity's linear reconstruction ("none": the raw jump, issue 9)
+LIMITERS = {"vanleer": _vanleer, "minmod": _minmod, "none": None}
+LIMITER_DEFAULT = "vanleer"
+#: the shock switch of the reconstruction: none below a compression -div v l / c of the first
+#: value, full viscosity above the second (linear in between)
+SHOCK_ON = (0.02, 0.1)
+#: below eta = s / l = ETA_CRIT the reconstruction fades (full viscosity for close pairs)
+ETA_CRIT, ETA_FOLD = 0.5, 0.2
 
 
 def _kappa_from_neighbours(n_ngb, dim):
@@ -84,7 +116,7 @@ class Operators:
         return np.maximum(floor, np.maximum.reduceat(v2, self._inc_start))
 
     def __init__(self, x, H, box, m, order, kernel, mass, tol, maxiter, precond=None,
-                 cond=False):
+                 cond=False, subcells=False):
         n = x.shape[0]
         self.x = x
         self.H = H
@@ -93,15 +125,25 @@ class Operators:
         self.faces = efg_cells.cells(x, box)
         t1 = time.perf_counter()
         tm["cells"] = t1 - t0
-        # one MLS call for the particles (rows 0..n-1: Phi) and the face points (Psi)
-        pts = np.concatenate([x, self.faces.qp])
+        # one MLS call for the particles (rows 0..n-1: Phi), the face points (Psi) and, with
+        # the subcells, the Voronoi vertices (2D)
+        nq = self.faces.qp.shape[0]
+        parts = [x, self.faces.qp]
+        if subcells and self.faces.vpts is not None:
+            parts.append(self.faces.vpts)
+        pts = np.concatenate(parts)
         both = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
                                    box=box).phi
         self.phi = both[:n]
-        psi = both[n:]
+        psi = both[n:n + nq]
         t2 = time.perf_counter()
         tm["shape"] = t2 - t1
         self.B = efg_cells.face_operator(self.faces, psi, n)
+        self.sub = self.Bsub = self.BsubT = None
+        if subcells:
+            self.sub = efg_subcells.Subcells(self.faces, n)
+            self.Bsub = self.sub.operator(both.tocsr() if not sp.issparse(both) else both)
+            self.BsubT = tuple(b.T for b in self.Bsub)
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
         self.absBT = tuple(abs(b).T for b in self.B) if mass in ("cg", "cg-ilu") else None
         self.vol = self.faces.volume
@@ -218,7 +260,9 @@ class EFG(Scheme):
     default_neighbours = {d: (2.0 ** d) * _kernels.unit_ball_volume(d) for d in (1, 2, 3)}
     defaults = {"kappa": None, "order": 1, "frame": "updated", "rebuild_every": None,
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
-                "rebuild_strain": REBUILD_STRAIN, "min_singular": MIN_SINGULAR}
+                "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
+                "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
+                "limiter": None, "limit_quadratic": True}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -257,6 +301,10 @@ class EFG(Scheme):
         self.rebuild_strain = float(p["rebuild_strain"])
         if not self.rebuild_strain > 0:
             raise ValueError(f"efg rebuild_strain={p['rebuild_strain']!r} must be > 0 (e.g. 0.05)")
+        rs = p["rebuild_shear"]
+        if not (rs is None or (np.isfinite(rs) and rs > 0)):
+            raise ValueError(f"efg rebuild_shear={rs!r} must be None (off) or > 0 (e.g. 0.05)")
+        self.rebuild_shear = None if rs is None else float(rs)
         mass = p["mass"]
         self.mass = ("lu" if dim == 1 else "cg-ilu") if mass is None else mass
         if self.mass not in efg_mass.METHODS:
@@ -273,6 +321,37 @@ class EFG(Scheme):
         if sim.state.fixed.any():
             raise ValueError("efg does not support fixed (wall) particles: use "
                              "boundary='periodic'")
+        hg = p["hourglass"]
+        if hg is None:
+            hg = HOURGLASS_DEFAULT[dim]
+        if not (isinstance(hg, (int, float, np.floating)) and np.isfinite(hg) and hg >= 0):
+            raise ValueError(f"efg hourglass={hg!r} must be a number >= 0 (the subzonal "
+                             f"pressure's merit factor k; {HOURGLASS_DEFAULT[dim]} by default in {dim}D, 0 off)")
+        if hg > 0 and not efg_subcells.supported(dim):
+            raise ValueError(f"efg hourglass={hg!r}: the subcells are built in 1D and 2D only; "
+                             "use hourglass=0 in 3D")
+        self.hourglass = float(hg)
+        tau = p["hourglass_tau"]
+        if tau is not None and not (np.isfinite(tau) and tau > 0):
+            raise ValueError(f"efg hourglass_tau={tau!r} must be None (no relaxation) or > 0 "
+                             "(relaxation time of xi in units of l / c)")
+        self.hourglass_tau = None if tau is None else float(tau)
+        ref = p["hourglass_ref"]
+        if ref is None:
+            ref = HOURGLASS_REF_DEFAULT[dim]
+        if ref not in ("geometric", "evolved"):
+            raise ValueError(f"efg hourglass_ref={ref!r}: choose 'geometric' (xi from the cells at "
+                             "every rebuild, evolved in between) or 'evolved' (xi integrated only)")
+        self.hourglass_ref = ref
+        lim = p["limiter"]
+        if lim is None:
+            lim = LIMITER_DEFAULT
+        if lim not in LIMITERS:
+            raise ValueError(f"efg limiter={lim!r}: choose one of {', '.join(map(repr, LIMITERS))}"
+                             " (the edge viscosity on the velocity jump left by a limited linear "
+                             "reconstruction; 'none': the raw jump)")
+        self.limiter = lim
+        self.limit_quadratic = bool(p["limit_quadratic"])
         self.cL, self.cQ = float(sim.av.alpha), float(sim.av.beta)
         self.balsara = bool(sim.av.balsara)
         if sim.av.switch is not None:
@@ -300,6 +379,10 @@ class EFG(Scheme):
                 st.V = efg_cells.cells(st.x, sim.box).volume.copy()
             st.H = self._support(st.V)
             ops = self._build(sim, st.x, st.V)
+            if self.hourglass > 0:
+                ex["efg_xi"] = np.zeros_like(st.x)
+                # the initial arrangement is the reference of the subzonal strains: xi = 0 at t = 0
+                ex["efg_xi_ref"] = ops.sub.offset.copy()
             self.sigma_min = check_support(ops.phi, self.kappa, self.default_equiv(), self.dim,
                                            self.order, float(self.params["min_singular"]))
             if self.rebuild_every != 0:
@@ -308,6 +391,9 @@ class EFG(Scheme):
             if self.rebuild_every != 0:
                 # recompute the reference operators deterministically from the stored reference
                 self._ops = self._build(sim, ex["efg_X"], ex["efg_Vref"])
+        if self.hourglass > 0 and "efg_xi" not in ex:
+            raise ValueError("efg restart: the checkpoint has no hourglass state (efg_xi); it was "
+                             "written with hourglass=0: restart with hourglass=0")
         if self.mass == "cg-ilu" and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
 
@@ -320,7 +406,7 @@ class EFG(Scheme):
     def _build(self, sim, x, V, precond=None, cond=True):
         ops = Operators(np.array(x), self._support(V), sim.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
-                        cond=cond)
+                        cond=cond, subcells=self.hourglass > 0)
         for k, v in ops.times.items():
             self.timers[k] = self.timers.get(k, 0.0) + v
         self._builds += 1
@@ -348,7 +434,7 @@ class EFG(Scheme):
         return efg_mass.ilu(phi)
 
     # ------------------------------------------------------------------ one evaluation
-    def _stage(self, sim, ops, x, v, u, V, uhat, acc, fresh):
+    def _stage(self, sim, ops, x, v, u, V, uhat, acc, fresh, xi=None):
         """Forces at one state: returns a dict with the particle force g + F_visc, the
         divergence closure and what the time step needs. ``uhat``: None (the operators are
         used as they are: built at x, or frozen since the last rebuild) or the displacement
@@ -374,6 +460,11 @@ class EFG(Scheme):
             cof = _cofactor(F)
             f = np.stack([sum(BT[b] @ (P * cof[:, a, b]) for b in range(dim))
                           for a in range(dim)], axis=1)
+        dp = None
+        if self.hourglass > 0:
+            # subzonal pressures (subcells.py, S2) through the subcell operator
+            dp = ops.sub.pressures(xi, rho, c, self.hourglass)
+            f = f + np.stack([ops.BsubT[a] @ dp for a in range(dim)], axis=1)
         scale = None
         if ops.solver.method in ("cg", "cg-ilu"):
             aP = np.abs(P)
@@ -391,8 +482,11 @@ class EFG(Scheme):
             nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         w = ((v[L] - v[K]) * nrm).sum(axis=1)
         comp = np.minimum(w, 0.0)
-        q = 0.5 * (rho[K] + rho[L]) * (self.cQ * comp * comp
-                                      + self.cL * 0.5 * (c[K] + c[L]) * (-comp))
+        wq = comp if self.limiter == "none" else \
+            np.where(w < 0.0, np.minimum(self._limited_jump(sim.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
+        wQ = comp if self.limit_quadratic is False else wq
+        q = 0.5 * (rho[K] + rho[L]) * (self.cQ * wQ * wQ
+                                      + self.cL * 0.5 * (c[K] + c[L]) * (-wq))
         if self.balsara and dim > 1:
             q = q * self._balsara(fc, K, L, nrm, v, c, V, x.shape[0])
         qa = q * fc.area
@@ -409,7 +503,53 @@ class EFG(Scheme):
         self._t["force"] += t1 - t0 + (time.perf_counter() - t2)
         self._t["solve"] += t2 - t1
         self._acc_stats(sf)
-        return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom)
+        return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom,
+                    dp=dp, xi=xi, V=V)
+
+    def _limited_jump(self, box, fc, K, L, x, v, V, c, w):
+        """The normal velocity jump across each face left after a limited linear reconstruction
+        of the particle velocities to the face (the CRKSPH viscosity of Frontiere, Raskin & Owen
+        2017, JCP 332, 160, sec. 2.3, on the cell faces): with the least-squares gradient J_K
+        over the face neighbours (exact for linear fields), d = x_L - x_K, the slope ratios
+        r_K = (d.J_K d) / (d.J_L d), r_L = 1 / r_K and phi = limiter(min(r_K, r_L)),
+
+            w* = (v_L - phi J_L d/2 - v_K - phi J_K d/2) . n_KL.
+
+        A linear field (uniform compression, shear, rotation) gives w* = 0 exactly: no
+        viscosity; a smooth wave gives w* = O(l^2); a shock (the two slopes disagree) phi -> 0,
+        w* -> w. Where the particles are closer than ``ETA_CRIT`` times their mean spacing, phi
+        fades as exp(-((eta - eta_c)/eta_f)^2) (Spheral's eta_crit), the full jump returns."""
+        n, dim = x.shape
+        d = box.minimum_image(x[L] - x[K])
+        sep = np.sqrt((d * d).sum(axis=1))
+        wts = fc.area / sep
+        dv = v[L] - v[K]
+        Mm = np.zeros((n, dim, dim))
+        Bm = np.zeros((n, dim, dim))
+        for a in range(dim):
+            for b in range(dim):
+                dd = wts * d[:, a] * d[:, b]
+                Mm[:, a, b] = np.bincount(K, weights=dd, minlength=n) + np.bincount(L, weights=dd, minlength=n)
+                db = wts * dv[:, a] * d[:, b]          # (v_L - v_K)_a d_b, same for both sides
+                Bm[:, a, b] = np.bincount(K, weights=db, minlength=n) + np.bincount(L, weights=db, minlength=n)
+        J = np.einsum("kab,kbc->kac", Bm, np.linalg.inv(Mm))       # dv ~ J d
+        gK = np.einsum("fa,fab,fb->f", d, J[K], d)
+        gL = np.einsum("fa,fab,fb->f", d, J[L], d)
+        delta = (dv * d).sum(axis=1)                  # the raw jump along d (= w s)
+        lim = LIMITERS[self.limiter]
+        # one-sided slopes: the cell gradient is central, (s_K + delta)/2 on a line
+        corr = 0.5 * (lim(2.0 * gK - delta, delta) + lim(2.0 * gL - delta, delta))
+        lbar = 0.5 * (V[K] ** (1.0 / dim) + V[L] ** (1.0 / dim))
+        eta = sep / lbar
+        corr = np.where(eta < ETA_CRIT, corr * np.exp(-((eta - ETA_CRIT) / ETA_FOLD) ** 2), corr)
+        # shock switch: where a cell compresses faster than SHOCK_ON c / l the full jump returns
+        comp = -np.trace(J, axis1=1, axis2=2) * V ** (1.0 / dim) / c
+        sw = np.clip((np.maximum(comp[K], comp[L]) - SHOCK_ON[0]) / (SHOCK_ON[1] - SHOCK_ON[0]),
+                     0.0, 1.0)
+        corr = (1.0 - sw) * corr
+        # the reconstruction may remove the jump, never reverse it
+        corr = np.where(delta < 0.0, np.clip(corr, delta, 0.0), np.clip(corr, 0.0, delta))
+        return (delta - corr) / sep
 
     def _balsara(self, fc, K, L, nrm, v, c, V, n):
         """Face factor (f_K + f_L)/2 with the Balsara (1995) shear switch per cell,
@@ -454,10 +594,33 @@ class EFG(Scheme):
         work = ev["qa"] * ((vb[L] - vb[K]) * ev["nrm"]).sum(axis=1)      # <= 0 when compressing
         heat = -0.5 * (np.bincount(K, weights=work, minlength=n) + np.bincount(L, weights=work, minlength=n))
         dU = -ev["P"] * D + heat
+        dxi = None
+        if self.hourglass > 0:
+            # subcell fluxes (S1): the work of the subzonal pressures is heat, and xi follows (S3)
+            sub = ops.sub
+            Dsub = sum(ops.Bsub[a] @ chat[:, a] for a in range(dim))
+            dU = dU - np.bincount(sub.cell, weights=ev["dp"] * Dsub, minlength=n)
+            dxi = sub.xi_rate(Dsub)
+            if self.hourglass_tau is not None:
+                dxi = dxi - ev["xi"] * (ev["c"] / (self.hourglass_tau * ev["V"] ** (1.0 / dim)))[:, None]
         self._t["solve"] += t1 - t0
         self._t["force"] += time.perf_counter() - t1
         self._acc_stats(sc)
+        self._dxi = dxi
         return dU, D, chat + vbar
+
+    def _face_strain(self, sim, x, X):
+        """max over the faces of the frozen operators of |(x_L - x_K) - (X_L - X_K)| / s_KL:
+        the deformation (shear included) of the particle pairs since the window's rebuild."""
+        fc = self._ops.faces
+        K, L = fc.owner, fc.neigh
+        dd = sim.box.minimum_image(x[L] - x[K]) - sim.box.minimum_image(X[L] - X[K])
+        return float(np.sqrt(np.max((dd * dd).sum(axis=1) / fc.sep ** 2)))
+
+    def _xi_geometric(self, sim, ops):
+        """xi of operators built at the current positions: the generators' offsets from their
+        cells' centroids relative to the initial ones (subcells.py, "reference")."""
+        return ops.sub.offset - sim.state.extra["efg_xi_ref"]
 
     def _acc_stats(self, s):
         self._stats["iterations"] += s.iterations
@@ -491,7 +654,11 @@ class EFG(Scheme):
         """Semi-discrete rates at (x, v, u, V) with operators built at x (E1-E6)."""
         self._reset_counters()
         ops = self._build(sim, x, V, precond=self._ilu if self.mass == "cg-ilu" else None)
-        ev = self._stage(sim, ops, x, v, u, V, None, None, True)
+        xi = None
+        if self.hourglass > 0:
+            xi = self._xi_geometric(sim, ops) if self.hourglass_ref == "geometric" \
+                else sim.state.extra["efg_xi"]
+        ev = self._stage(sim, ops, x, v, u, V, None, None, True, xi)
         dU, D, _ = self._rates(sim, ops, ev, v)
         fc = ops.faces
         c = ev["c"]
@@ -524,7 +691,9 @@ class EFG(Scheme):
             if self.frame == "updated":
                 ref = int(ex["efg_refstep"][0])
                 strain = float(np.max(np.abs(V0 / ex["efg_Vref"] - 1.0)))
-                if step - ref >= self.rebuild_every or strain > self.rebuild_strain:
+                shear = self._face_strain(sim, x0, ex["efg_X"]) if self.rebuild_shear else 0.0
+                if step - ref >= self.rebuild_every or strain > self.rebuild_strain \
+                        or shear > self.rebuild_shear:
                     self._set_reference(sim, x0, V0, step)
             ops1 = ops2 = self._ops
             fresh1 = int(ex["efg_refstep"][0]) == step
@@ -534,7 +703,12 @@ class EFG(Scheme):
             fresh1 = True
             uh0 = None
         # ---- stage 1 at S0
-        e1 = self._stage(sim, ops1, x0, v0, u0, V0, uh0, acc, fresh1)
+        hg = self.hourglass > 0
+        xi0 = None
+        if hg:
+            xi0 = self._xi_geometric(sim, ops1) if fresh1 and self.hourglass_ref == "geometric" \
+                else ex["efg_xi"]
+        e1 = self._stage(sim, ops1, x0, v0, u0, V0, uh0, acc, fresh1, xi0)
         a0 = e1["F"] / m[:, None]
         vb1 = v0 + 0.5 * dt * a0
         dU1, D1, ch1 = self._rates(sim, ops1, e1, vb1)
@@ -542,6 +716,7 @@ class EFG(Scheme):
         xh = sim.box.wrap(x0 + 0.5 * dt * vb1)
         uh = u0 + 0.5 * dt * dU1 / m
         Vh = V0 + 0.5 * dt * D1
+        xih = xi0 + 0.5 * dt * self._dxi if hg else None     # (windows; rebuilt below otherwise)
         self._check(sim, uh, Vh, xh, vb1, sim.t + 0.5 * dt)
         self._t["integrate"] += time.perf_counter() - ti
         # ---- stage 2 at S_half
@@ -552,7 +727,9 @@ class EFG(Scheme):
             uhh = None
         if sim.accel is not None:
             acc = np.asarray(sim.accel(xh, sim.t + 0.5 * dt), float).reshape(x0.shape)
-        e2 = self._stage(sim, ops2, xh, vb1, uh, Vh, uhh, acc, not window)
+        if hg and not window and self.hourglass_ref == "geometric":
+            xih = self._xi_geometric(sim, ops2)
+        e2 = self._stage(sim, ops2, xh, vb1, uh, Vh, uhh, acc, not window, xih)
         ah = e2["F"] / m[:, None]
         vb2 = v0 + 0.5 * dt * ah
         dU2, D2, ch2 = self._rates(sim, ops2, e2, vb2)
@@ -564,6 +741,8 @@ class EFG(Scheme):
         self._check(sim, u1, V1, x1, v1, sim.t + dt)
         if uh0 is not None:
             ex["efg_uhat"] = uh0 + dt * ch2
+        if hg:
+            ex["efg_xi"] = xi0 + dt * self._dxi
         st.x, st.v, st.u, st.V = x1, v1, u1, V1
         st.H = ops2.H if window else self._support(V1)
         st.rho, st.p, st.c = e2["rho"], e2["P"], e2["c"]
