@@ -233,6 +233,26 @@ def test_subcell_operator_identities(dim, n):
     assert add < 1e-13 and rows < 1e-13 and patch < 1e-11 and xi_lat < 1e-12
 
 
+def wave_l1(n, **kw):
+    prob = problems.get("soundwave", n=n)
+    res, _ = run_efg(prob, **kw)
+    return prob.measure(res.state, res.t)["l1_v_rel"]
+
+
+def test_limited_viscosity_keeps_a_sound_wave_second_order():
+    # issue 20's complaint: the raw edge viscosity made the linear wave first order (0.87 over
+    # 32..128 here); the jump left by the limited linear reconstruction is O(l^2) in a smooth
+    # wave. Measured L1(v)/A at n = 32, 64: 1.03e-2, 2.70e-3 (order 1.93; 128: 6.60e-4, order
+    # 1.98 over 32..128); raw jump 1.54e-1, 8.63e-2; inviscid (av=False) 2.77e-3, 6.91e-4
+    ns = np.array([32, 64])
+    lim = np.array([wave_l1(int(n)) for n in ns])
+    raw = np.array([wave_l1(int(n), limiter="none") for n in ns])
+    o_lim = convergence_order(1.0 / ns, lim)
+    o_raw = convergence_order(1.0 / ns, raw)
+    print(f"sound wave L1(v)/A: limited {lim} (order {o_lim:.2f}), raw {raw} (order {o_raw:.2f})")
+    assert o_lim >= 1.8 and o_raw < 1.0 and np.all(lim < 0.2 * raw)
+
+
 @functools.lru_cache(maxsize=None)
 def sod_400():
     """Sod n = 400 with mass="lu": 600 steps (t ~ 0.22), L1 from the snapshot at t = 0.2."""
