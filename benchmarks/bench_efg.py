@@ -41,11 +41,16 @@ from meshless.hydro.efg import cells as efg_cells
 from meshless.hydro.integrate import threads_for
 from meshless.hydro.efg.scheme import EFG
 
-PHASES = ("neighbours", "shape", "cells", "operator", "precond", "solve", "force", "integrate")
+PHASES = ("neighbours", "shape", "cells", "operator", "subcells", "precond", "solve", "force",
+          "hourglass", "limiter", "integrate")
+#: the terms of issue 19 (their share of the step is printed)
+NEW_TERMS = ("subcells", "hourglass", "limiter")
 LABELS = {"neighbours": "neighbour search", "shape": "shape functions (MLS)",
           "cells": "cells (Voronoi)", "operator": "SCNI operator B = S Psi",
           "precond": "factorisation / ILU", "solve": "mass solves (CG-ILU)",
-          "force": "forces + viscosity", "integrate": "integrator + time step"}
+          "force": "forces + viscosity", "integrate": "integrator + time step",
+          "subcells": "subcell operator (new)", "hourglass": "subzonal pressures (new)",
+          "limiter": "viscosity limiter (new)"}
 
 
 def problem(n, seed=0):
@@ -130,7 +135,8 @@ def main(argv=None):
     ap.add_argument("--n", type=float, default=1e5)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--window", type=int, default=10, help="rebuild_every K (the 2D default)")
-    ap.add_argument("--floor", type=float, default=10.0)
+    ap.add_argument("--floor", type=float, default=5.0,
+                    help="issue 19: the default windowed efg step <= 5x ssph's")
     ARGS = a = ap.parse_args(argv)
     names = ["ssph", *configs(a.window)]
     # warm-up: compile every numba kernel on a small set (excluded from the timings)
@@ -172,6 +178,12 @@ def main(argv=None):
     for name in names[1:]:
         row += f"{res[name]['breakdown']['step']:12.3f}         "
     print(row)
+    print("\nshare of the efg step taken by the terms of issue 19 (subcell operator, subzonal "
+          "pressures, viscosity limiter):")
+    for name in names[1:]:
+        b = res[name]["breakdown"]
+        parts = ", ".join(f"{t} {100 * b[t] / b['step']:.1f}%" for t in NEW_TERMS)
+        print(f"  {name:18s} {100 * sum(b[t] for t in NEW_TERMS) / b['step']:5.1f}%  ({parts})")
     print("\nthe talk's objection, measured: share of the efg step spent in the mass solves "
           "(+ the factorisation / preconditioner):")
     for name in names[1:]:

@@ -48,7 +48,8 @@ import scipy.sparse as sp
 from meshless import kernels as _kernels
 from meshless import mls
 
-from meshless.hydro.efg import cells as efg_cells, mass as efg_mass, subcells as efg_subcells
+from meshless.hydro.efg import cells as efg_cells, limiter as efg_limiter, mass as efg_mass, \
+    subcells as efg_subcells
 from meshless.errors import Breakdown
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.scheme import Scheme, register
@@ -73,21 +74,8 @@ HOURGLASS_DEFAULT = {1: 1.0, 2: 0.3, 3: 0.0}
 HOURGLASS_REF_DEFAULT = {1: "evolved", 2: "geometric", 3: "geometric"}
 
 
-def _vanleer(a, b):
-    """van Leer's harmonic mean of two slopes: 2 a b / (a + b) where they agree in sign, else 0
-    (van Leer 1977, J. Comput. Phys. 23, 276; = a for a = b)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = 2.0 * a * b / (a + b)
-    return np.where(a * b > 0.0, out, 0.0)
-
-
-def _minmod(a, b):
-    """minmod of two slopes: the smaller in magnitude where they agree in sign, else 0."""
-    return np.where(a * b > 0.0, np.sign(a) * np.minimum(np.abs(a), np.abs(b)), 0.0)
-
-
 #: limiters of the edge viscosity's linear reconstruction ("none": the raw jump, issue 9)
-LIMITERS = {"vanleer": _vanleer, "minmod": _minmod, "none": None}
+LIMITERS = tuple(efg_limiter.LIMITERS)
 LIMITER_DEFAULT = "vanleer"
 #: the shock switch of the reconstruction: none below a compression -div v l / c of the first
 #: value, full viscosity above the second (linear in between)
@@ -109,6 +97,12 @@ class Operators:
     b_IK per axis, row K), ``vol`` (|Omega_K|), ``solver``
     (:class:`~meshless.hydro.efg.mass.MassSolver`), ``times`` (seconds per phase).
     """
+
+    @property
+    def Bsub(self):
+        """The subcell operator B_sub,a = S_a Psi_all (formed on demand: the scheme applies S_a
+        and Psi_all separately)."""
+        return None if self.sub is None else self.sub.operator(self.psi_all)
 
     def face_max(self, values, floor):
         """max(floor_K, max over the faces f of cell K of values_f), per particle."""
@@ -139,11 +133,14 @@ class Operators:
         t2 = time.perf_counter()
         tm["shape"] = t2 - t1
         self.B = efg_cells.face_operator(self.faces, psi, n)
-        self.sub = self.Bsub = self.BsubT = None
+        self.sub = self.psi_all = self.psi_allT = None
+        tm["subcells"] = 0.0
         if subcells:
+            ts = time.perf_counter()
             self.sub = efg_subcells.Subcells(self.faces, n)
-            self.Bsub = self.sub.operator(both.tocsr() if not sp.issparse(both) else both)
-            self.BsubT = tuple(b.T for b in self.Bsub)
+            self.psi_all = sp.csr_matrix(both)
+            self.psi_allT = self.psi_all.T                  # CSC view, no copy
+            tm["subcells"] = time.perf_counter() - ts
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
         self.absBT = tuple(abs(b).T for b in self.B) if mass in ("cg", "cg-ilu") else None
         self.vol = self.faces.volume
@@ -152,7 +149,7 @@ class Operators:
         self._inc_order = np.argsort(inc, kind="stable")
         self._inc_start = np.searchsorted(inc[self._inc_order], np.arange(n))
         t3 = time.perf_counter()
-        tm["operator"] = t3 - t2
+        tm["operator"] = t3 - t2 - tm["subcells"]          # exclusive of the subcells
         if mass == "cg-ilu" and precond is None:
             precond = efg_mass.ilu(self.phi)
         self.solver = efg_mass.MassSolver(self.phi, m, mass, tol, maxiter, precond=precond)
@@ -448,7 +445,11 @@ class EFG(Scheme):
         P = sim.eos.pressure(rho, u)
         c = sim.eos.sound_speed(rho, u)
         B, BT = ops.B, ops.BT
-        if uhat is None:
+        merged = self.hourglass > 0 and uhat is None
+        if merged:
+            cof = None
+            f = None          # cell and subzonal pressures in one pass below
+        elif uhat is None:
             cof = None
             f = np.stack([BT[a] @ P for a in range(dim)], axis=1)
         else:
@@ -463,8 +464,15 @@ class EFG(Scheme):
         dp = None
         if self.hourglass > 0:
             # subzonal pressures (subcells.py, S2) through the subcell operator
+            th = time.perf_counter()
             dp = ops.sub.pressures(xi, rho, c, self.hourglass)
-            f = f + np.stack([ops.BsubT[a] @ dp for a in range(dim)], axis=1)
+            if merged:
+                # the cell operator is the sum of its subcells' (the internal sides cancel), so
+                # B^T p + B_sub^T dp = B_sub^T (p[cell] + dp): one pass through Psi_all
+                f = ops.sub.force(ops.psi_allT, P[ops.sub.cell] + dp)
+            else:
+                f = f + ops.sub.force(ops.psi_allT, dp)
+            self._t["hourglass"] += time.perf_counter() - th
         scale = None
         if ops.solver.method in ("cg", "cg-ilu"):
             aP = np.abs(P)
@@ -482,8 +490,10 @@ class EFG(Scheme):
             nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         w = ((v[L] - v[K]) * nrm).sum(axis=1)
         comp = np.minimum(w, 0.0)
+        tl = time.perf_counter()
         wq = comp if self.limiter == "none" else \
             np.where(w < 0.0, np.minimum(self._limited_jump(sim.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
+        self._t["limiter"] += time.perf_counter() - tl
         wQ = comp if self.limit_quadratic is False else wq
         q = 0.5 * (rho[K] + rho[L]) * (self.cQ * wQ * wQ
                                       + self.cL * 0.5 * (c[K] + c[L]) * (-wq))
@@ -504,52 +514,15 @@ class EFG(Scheme):
         self._t["solve"] += t2 - t1
         self._acc_stats(sf)
         return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom,
-                    dp=dp, xi=xi, V=V)
+                    dp=dp, xi=xi, V=V, merged=merged)
 
     def _limited_jump(self, box, fc, K, L, x, v, V, c, w):
-        """The normal velocity jump across each face left after a limited linear reconstruction
-        of the particle velocities to the face (the CRKSPH viscosity of Frontiere, Raskin & Owen
-        2017, JCP 332, 160, sec. 2.3, on the cell faces): with the least-squares gradient J_K
-        over the face neighbours (exact for linear fields), d = x_L - x_K, the slope ratios
-        r_K = (d.J_K d) / (d.J_L d), r_L = 1 / r_K and phi = limiter(min(r_K, r_L)),
-
-            w* = (v_L - phi J_L d/2 - v_K - phi J_K d/2) . n_KL.
-
-        A linear field (uniform compression, shear, rotation) gives w* = 0 exactly: no
-        viscosity; a smooth wave gives w* = O(l^2); a shock (the two slopes disagree) phi -> 0,
-        w* -> w. Where the particles are closer than ``ETA_CRIT`` times their mean spacing, phi
-        fades as exp(-((eta - eta_c)/eta_f)^2) (Spheral's eta_crit), the full jump returns."""
-        n, dim = x.shape
+        """The normal velocity jump across each face left by a limited linear reconstruction
+        (:mod:`meshless.hydro.efg.limiter`; docs/methods/efg-hydro.md sec. 11.3): a linear field
+        gives 0, a smooth wave O(l^2), a step or a strong compression the full jump."""
         d = box.minimum_image(x[L] - x[K])
-        sep = np.sqrt((d * d).sum(axis=1))
-        wts = fc.area / sep
-        dv = v[L] - v[K]
-        Mm = np.zeros((n, dim, dim))
-        Bm = np.zeros((n, dim, dim))
-        for a in range(dim):
-            for b in range(dim):
-                dd = wts * d[:, a] * d[:, b]
-                Mm[:, a, b] = np.bincount(K, weights=dd, minlength=n) + np.bincount(L, weights=dd, minlength=n)
-                db = wts * dv[:, a] * d[:, b]          # (v_L - v_K)_a d_b, same for both sides
-                Bm[:, a, b] = np.bincount(K, weights=db, minlength=n) + np.bincount(L, weights=db, minlength=n)
-        J = np.einsum("kab,kbc->kac", Bm, np.linalg.inv(Mm))       # dv ~ J d
-        gK = np.einsum("fa,fab,fb->f", d, J[K], d)
-        gL = np.einsum("fa,fab,fb->f", d, J[L], d)
-        delta = (dv * d).sum(axis=1)                  # the raw jump along d (= w s)
-        lim = LIMITERS[self.limiter]
-        # one-sided slopes: the cell gradient is central, (s_K + delta)/2 on a line
-        corr = 0.5 * (lim(2.0 * gK - delta, delta) + lim(2.0 * gL - delta, delta))
-        lbar = 0.5 * (V[K] ** (1.0 / dim) + V[L] ** (1.0 / dim))
-        eta = sep / lbar
-        corr = np.where(eta < ETA_CRIT, corr * np.exp(-((eta - ETA_CRIT) / ETA_FOLD) ** 2), corr)
-        # shock switch: where a cell compresses faster than SHOCK_ON c / l the full jump returns
-        comp = -np.trace(J, axis1=1, axis2=2) * V ** (1.0 / dim) / c
-        sw = np.clip((np.maximum(comp[K], comp[L]) - SHOCK_ON[0]) / (SHOCK_ON[1] - SHOCK_ON[0]),
-                     0.0, 1.0)
-        corr = (1.0 - sw) * corr
-        # the reconstruction may remove the jump, never reverse it
-        corr = np.where(delta < 0.0, np.clip(corr, delta, 0.0), np.clip(corr, 0.0, delta))
-        return (delta - corr) / sep
+        return efg_limiter.limited_jump(K, L, d, fc.area, v, V, c, self.limiter,
+                                        (ETA_CRIT, ETA_FOLD), SHOCK_ON)
 
     def _balsara(self, fc, K, L, nrm, v, c, V, n):
         """Face factor (f_K + f_L)/2 with the Balsara (1995) shear switch per cell,
@@ -583,7 +556,12 @@ class EFG(Scheme):
         t1 = time.perf_counter()
         dim = self.dim
         B = ops.B
-        if ev["cof"] is None:
+        Dsub = None
+        if ev["merged"]:
+            # the transpose of the merged force: D_K = sum over the subcells of K of D_r
+            Dsub = ops.sub.flux(ops.psi_all, chat)
+            D = np.bincount(ops.sub.cell, weights=Dsub, minlength=chat.shape[0])
+        elif ev["cof"] is None:
             D = sum(B[a] @ chat[:, a] for a in range(dim))
         else:
             cof = ev["cof"]
@@ -595,14 +573,17 @@ class EFG(Scheme):
         heat = -0.5 * (np.bincount(K, weights=work, minlength=n) + np.bincount(L, weights=work, minlength=n))
         dU = -ev["P"] * D + heat
         dxi = None
+        th = time.perf_counter()
         if self.hourglass > 0:
             # subcell fluxes (S1): the work of the subzonal pressures is heat, and xi follows (S3)
             sub = ops.sub
-            Dsub = sum(ops.Bsub[a] @ chat[:, a] for a in range(dim))
+            if Dsub is None:
+                Dsub = ops.sub.flux(ops.psi_all, chat)
             dU = dU - np.bincount(sub.cell, weights=ev["dp"] * Dsub, minlength=n)
             dxi = sub.xi_rate(Dsub)
             if self.hourglass_tau is not None:
                 dxi = dxi - ev["xi"] * (ev["c"] / (self.hourglass_tau * ev["V"] ** (1.0 / dim)))[:, None]
+            self._t["hourglass"] += time.perf_counter() - th
         self._t["solve"] += t1 - t0
         self._t["force"] += time.perf_counter() - t1
         self._acc_stats(sc)
@@ -628,7 +609,7 @@ class EFG(Scheme):
         self._stats["residual"] = max(self._stats["residual"], s.residual)
 
     def _reset_counters(self):
-        self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0}
+        self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0, "hourglass": 0.0, "limiter": 0.0}
         self._stats = {"iterations": 0, "solves": 0, "residual": 0.0}
 
     def _fresh_ops(self, sim, x, V, step, first=True):
@@ -765,10 +746,12 @@ class EFG(Scheme):
                 "solves": self._stats["solves"], "cond": self._cond_of(ops1, ops2),
                 "momentum_rate": max(e1["mom"], e2["mom"]), "builds": self._builds - builds0,
                 "t_step": total}
-        for key in ("cells", "shape", "operator", "precond"):
+        for key in ("cells", "shape", "operator", "subcells", "precond"):
             info[f"t_{key}"] = self.timers.get(key, 0.0) - timers0.get(key, 0.0)
         for key, val in self._t.items():
             info[f"t_{key}"] = val
+        # force is exclusive of the issue-19 terms timed inside it
+        info["t_force"] = self._t["force"] - self._t["hourglass"] - self._t["limiter"]
         self.history.append(info)
         return info
 

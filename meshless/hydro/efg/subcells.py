@@ -123,6 +123,7 @@ class Subcells:
         shape = (2 * nf, n + nq + nv)
         self.S = tuple(sp.csr_matrix((np.concatenate(vals[a]), (R, C)), shape=shape)
                        for a in range(dim))
+        self.ST = tuple(S.T.tocsr() for S in self.S)
         # geometric offset of the generator from its cell's centroid, x_K - c_K = -Q_K / |Omega_K|,
         # Q_K = sum_r omega_r dim/(dim+1) (y_r - x_K), y_r the centroid of the base of pyramid r
         if dim == 1:
@@ -141,6 +142,18 @@ class Subcells:
                 M[:, a, b] = np.bincount(self.cell, weights=w * self.normal[:, a] * self.normal[:, b],
                                          minlength=n)
         self.Minv = np.linalg.inv(M)
+
+    def flux(self, psi_all, chat):
+        """D_r of (S1) for the coefficients chat (N, dim): S_a applied to the field at the
+        points, sum_a S_a (Psi_all chat)_a (never forming B_sub: Psi_all has ~3x fewer
+        non-zeros)."""
+        Y = psi_all @ chat
+        return sum(self.S[a] @ Y[:, a] for a in range(self.dim))
+
+    def force(self, psi_all_T, dp):
+        """sum_r dp_r b_I,r per axis (N, dim): Psi_all^T (S_a^T dp)."""
+        Y = np.stack([self.ST[a] @ dp for a in range(self.dim)], axis=1)
+        return psi_all_T @ Y
 
     def operator(self, psi_all):
         """B_sub,a = S_a Psi_all (CSR (2 nf, N) per axis): row r, column I = b_I,r,a (S1)."""
