@@ -103,9 +103,13 @@ def test_sph_support_is_rejected_with_the_fix():
         hydro.run(prob, scheme="efg", neighbours=8, progress=False, max_steps=1)
     with pytest.raises(ValueError, match="mass='nope'"):
         hydro.run(prob, scheme="efg", mass="nope", progress=False, max_steps=1)
-    with pytest.raises(ValueError, match="periodic"):
-        hydro.run(problems.get("sod", n=100, boundary="walls"), scheme="efg", progress=False,
-                  max_steps=1)
+    # issue 19: walls of fixed ghost rows are supported (Sod with walls: L1 8.48e-3, periodic
+    # 8.74e-3); a non-periodic axis without them (an open boundary) is refused with the fix
+    x, box = jittered(1, 32)
+    prob = uniform_problem(x, box)
+    prob.box = Box([0.0], [1.0], periodic=False)
+    with pytest.raises(ValueError, match="fixed ghost particles"):
+        hydro.run(prob, scheme="efg", progress=False, max_steps=1)
 
 
 # ---------------------------------------------------------------------------- conservation
@@ -251,6 +255,41 @@ def test_limited_viscosity_keeps_a_sound_wave_second_order():
     o_raw = convergence_order(1.0 / ns, raw)
     print(f"sound wave L1(v)/A: limited {lim} (order {o_lim:.2f}), raw {raw} (order {o_raw:.2f})")
     assert o_lim >= 1.8 and o_raw < 1.0 and np.all(lim < 0.2 * raw)
+
+
+def column(ratio, n=32, t_end=1.0, **kw):
+    prob = problems.get("hydrostatic", dim=2, n=n, ratio=ratio, t_end=t_end)
+    res, _ = run_efg(prob, t_end=t_end, **kw)
+    m = prob.measure(res.state, res.t)
+    print(f"hydrostatic ratio {ratio:g} n={n} {kw}: v_rms/c_s {m['mach_rms']:.2e} at t = {res.t}, "
+          f"interface moved {m['interface_displacement_dx']:.1e} dx, l1_p_rel {m['l1_p_rel']:.1e}")
+    return res, m
+
+
+def test_walls_hold_a_hydrostatic_column():
+    # issue 19 walls: the ghost rows of fixed particles are nodes and cells like any other (the
+    # box made periodic on every axis for the cells, the two walls' outer rows facing each
+    # other across the wrap, eight rows from the fluid); measured v_rms/c_s 8.6e-7 at t = 1
+    res, m = column(1.0)
+    assert res.t == pytest.approx(1.0) and m["mach_rms"] <= 1e-4
+    assert m["mach_rms"] < 5e-6                              # measured 8.6e-7
+    prob = problems.get("sod", n=100, boundary="walls")
+    res, _ = run_efg(prob)
+    l1 = prob.errors(res.state)["rho"]
+    print(f"Sod with walls n=100: L1(rho) {l1:.3e}")
+    assert l1 == pytest.approx(8.48e-3, rel=0.1)
+
+
+@pytest.mark.slow
+def test_air_on_water_ratio_10_and_100():
+    # the issue's floor: ratio 10 <= 2e-4 (disph 1.98e-4); measured 3.4e-5 (50 s). Ratio 100
+    # breaks down at t = 0.017 with the default subzonal pressures (a particle of the dense row
+    # under the interface is kicked down, u < 0; not understood, docs sec. 10) and runs with
+    # hourglass=0: v_rms/c_s 1.6e-4 at t = 1
+    res, m = column(10.0)
+    assert res.t == pytest.approx(1.0) and m["mach_rms"] <= 2e-4
+    res, m = column(100.0, hourglass=0)
+    assert res.t == pytest.approx(1.0) and m["mach_rms"] <= 1e-3
 
 
 @functools.lru_cache(maxsize=None)

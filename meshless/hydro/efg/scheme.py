@@ -51,6 +51,7 @@ from meshless import mls
 from meshless.hydro.efg import cells as efg_cells, limiter as efg_limiter, mass as efg_mass, \
     subcells as efg_subcells
 from meshless.errors import Breakdown
+from meshless.geometry import Box
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.scheme import Scheme, register
 
@@ -312,12 +313,25 @@ class EFG(Scheme):
         self.ilu_every = int(p["ilu_every"])
         if self.ilu_every < 1:
             raise ValueError(f"efg ilu_every={p['ilu_every']!r} must be >= 1")
-        if sim.box is None or not np.all(sim.box.periodic):
-            raise ValueError("efg needs a box periodic on every axis (walls and open boundaries "
-                             "are not implemented): use the problems' boundary='periodic'")
-        if sim.state.fixed.any():
-            raise ValueError("efg does not support fixed (wall) particles: use "
-                             "boundary='periodic'")
+        if sim.box is None:
+            raise ValueError("efg needs a box (periodic axes, or walls made of fixed ghost rows)")
+        self.fixed = np.asarray(sim.state.fixed, bool)
+        self.box = sim.box
+        if not np.all(sim.box.periodic):
+            # walls: the ghost rows of fixed particles continue the lattice beyond each wall
+            # (the hydrostatic problems); the cells and the shape functions are built in the
+            # box made periodic on every axis, so the outermost ghost rows of the two walls face
+            # each other across the wrap, as far from the fluid as the ghost rows are thick
+            # (docs/methods/efg-hydro.md sec. 7)
+            if not self.fixed.any():
+                raise ValueError("efg: a non-periodic axis needs walls of fixed ghost particles "
+                                 "(open boundaries are not implemented): use the problems' "
+                                 "boundary='periodic', or a problem with wall rows")
+            x = sim.state.x
+            if np.any(x < sim.box.lo) or np.any(x >= sim.box.hi):
+                raise ValueError("efg walls: every particle (ghost rows included) must lie inside "
+                                 "the box [lo, hi)")
+            self.box = Box(sim.box.lo, sim.box.hi, periodic=True)
         hg = p["hourglass"]
         if hg is None:
             hg = HOURGLASS_DEFAULT[dim]
@@ -373,7 +387,7 @@ class EFG(Scheme):
             if rho0 is not None:
                 st.V = st.m / np.asarray(rho0, dtype=float)
             else:
-                st.V = efg_cells.cells(st.x, sim.box).volume.copy()
+                st.V = efg_cells.cells(st.x, self.box).volume.copy()
             st.H = self._support(st.V)
             ops = self._build(sim, st.x, st.V)
             if self.hourglass > 0:
@@ -401,7 +415,7 @@ class EFG(Scheme):
         return self.kappa * np.asarray(V, float) ** (1.0 / self.dim)
 
     def _build(self, sim, x, V, precond=None, cond=True):
-        ops = Operators(np.array(x), self._support(V), sim.box, sim.state.m, self.order,
+        ops = Operators(np.array(x), self._support(V), self.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
                         cond=cond, subcells=self.hourglass > 0)
         for k, v in ops.times.items():
@@ -427,7 +441,7 @@ class EFG(Scheme):
             return None
         x, V = ex["efg_ilu_x"], ex["efg_ilu_V"]
         phi = mls.shape_functions(x, x, self._support(V), order=self.order,
-                                  kernel=sim.kernel_name, derivatives=0, box=sim.box).phi
+                                  kernel=sim.kernel_name, derivatives=0, box=self.box).phi
         return efg_mass.ilu(phi)
 
     # ------------------------------------------------------------------ one evaluation
@@ -486,13 +500,13 @@ class EFG(Scheme):
         if fresh:
             nrm = fc.normal
         else:
-            d = sim.box.minimum_image(x[L] - x[K])
+            d = self.box.minimum_image(x[L] - x[K])
             nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         w = ((v[L] - v[K]) * nrm).sum(axis=1)
         comp = np.minimum(w, 0.0)
         tl = time.perf_counter()
         wq = comp if self.limiter == "none" else \
-            np.where(w < 0.0, np.minimum(self._limited_jump(sim.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
+            np.where(w < 0.0, np.minimum(self._limited_jump(self.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
         self._t["limiter"] += time.perf_counter() - tl
         wQ = comp if self.limit_quadratic is False else wq
         q = 0.5 * (rho[K] + rho[L]) * (self.cQ * wQ * wQ
@@ -508,8 +522,11 @@ class EFG(Scheme):
         Ftot = g + Fv
         if acc is not None:
             Ftot = Ftot + m[:, None] * acc
+        if self.fixed.any():
+            Ftot[self.fixed] = 0.0                  # the wall rows do not move
         tot = np.abs(g).sum()
-        mom = float(np.abs(Ftot.sum(axis=0)).max() / tot) if (acc is None and tot > 0) else 0.0
+        mom = float(np.abs(Ftot.sum(axis=0)).max() / tot) \
+            if (acc is None and tot > 0 and not self.fixed.any()) else 0.0
         self._t["force"] += t1 - t0 + (time.perf_counter() - t2)
         self._t["solve"] += t2 - t1
         self._acc_stats(sf)
@@ -584,6 +601,11 @@ class EFG(Scheme):
             if self.hourglass_tau is not None:
                 dxi = dxi - ev["xi"] * (ev["c"] / (self.hourglass_tau * ev["V"] ** (1.0 / dim)))[:, None]
             self._t["hourglass"] += time.perf_counter() - th
+        if self.fixed.any():
+            dU[self.fixed] = 0.0
+            D = np.where(self.fixed, 0.0, D)
+            if dxi is not None:
+                dxi[self.fixed] = 0.0
         self._t["solve"] += t1 - t0
         self._t["force"] += time.perf_counter() - t1
         self._acc_stats(sc)
@@ -595,7 +617,7 @@ class EFG(Scheme):
         the deformation (shear included) of the particle pairs since the window's rebuild."""
         fc = self._ops.faces
         K, L = fc.owner, fc.neigh
-        dd = sim.box.minimum_image(x[L] - x[K]) - sim.box.minimum_image(X[L] - X[K])
+        dd = self.box.minimum_image(x[L] - x[K]) - self.box.minimum_image(X[L] - X[K])
         return float(np.sqrt(np.max((dd * dd).sum(axis=1) / fc.sep ** 2)))
 
     def _xi_geometric(self, sim, ops):
@@ -694,7 +716,7 @@ class EFG(Scheme):
         vb1 = v0 + 0.5 * dt * a0
         dU1, D1, ch1 = self._rates(sim, ops1, e1, vb1)
         ti = time.perf_counter()
-        xh = sim.box.wrap(x0 + 0.5 * dt * vb1)
+        xh = self.box.wrap(x0 + 0.5 * dt * vb1)
         uh = u0 + 0.5 * dt * dU1 / m
         Vh = V0 + 0.5 * dt * D1
         xih = xi0 + 0.5 * dt * self._dxi if hg else None     # (windows; rebuilt below otherwise)
@@ -715,7 +737,7 @@ class EFG(Scheme):
         vb2 = v0 + 0.5 * dt * ah
         dU2, D2, ch2 = self._rates(sim, ops2, e2, vb2)
         ti = time.perf_counter()
-        x1 = sim.box.wrap(x0 + dt * vb2)
+        x1 = self.box.wrap(x0 + dt * vb2)
         v1 = v0 + dt * ah
         u1 = u0 + dt * dU2 / m
         V1 = V0 + dt * D2
@@ -733,7 +755,7 @@ class EFG(Scheme):
         c1 = sim.eos.sound_speed(m / V1, u1)
         fc = ops2.faces
         K, L = fc.owner, fc.neigh
-        d = sim.box.minimum_image(x1[L] - x1[K])
+        d = self.box.minimum_image(x1[L] - x1[K])
         nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         comp = np.minimum(((v1[L] - v1[K]) * nrm).sum(axis=1), 0.0)
         vsig = ops2.face_max(np.maximum(c1[K], c1[L]) - self.cQ * comp, c1)
