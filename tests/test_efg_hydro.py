@@ -281,15 +281,21 @@ def test_walls_hold_a_hydrostatic_column():
 
 
 @pytest.mark.slow
-def test_air_on_water_ratio_10_and_100():
-    # the floor: ratio 10 <= 2e-4 (disph 1.98e-4); measured 3.4e-5 (50 s). Ratio 100
-    # breaks down at t = 0.017 with the default subzonal pressures (a particle of the dense row
-    # under the interface is kicked down, u < 0; not understood, docs sec. 10) and runs with
-    # hourglass=0: v_rms/c_s 1.6e-4 at t = 1
+def test_air_on_water_ratio_10():
+    # the floor: ratio 10 <= 2e-4 (disph 1.98e-4); measured 3.2e-5 (1196 steps: the
+    # subzonal stiffness across the mass contrast sets the time step, scheme.py)
     res, m = column(10.0)
     assert res.t == pytest.approx(1.0) and m["mach_rms"] <= 2e-4
-    res, m = column(100.0, hourglass=0)
-    assert res.t == pytest.approx(1.0) and m["mach_rms"] <= 1e-3
+    assert m["mach_rms"] < 1e-4
+
+
+@pytest.mark.full
+def test_air_on_water_ratio_100():
+    # ratio 100 runs (measured v_rms/c_s 1.17e-5 at t = 1, 11763 steps, ~15 min): without the
+    # mass-contrast time-step factor it broke down at t = 0.017 (the light row above the
+    # interface oscillating, u < 0 in the dense row below)
+    res, m = column(100.0)
+    assert res.t == pytest.approx(1.0) and m["mach_rms"] <= 1e-4
 
 
 @functools.lru_cache(maxsize=None)

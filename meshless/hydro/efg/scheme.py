@@ -362,6 +362,8 @@ class EFG(Scheme):
                              " (the edge viscosity on the velocity jump left by a limited linear "
                              "reconstruction; 'none': the raw jump)")
         self.limiter = lim
+        m = np.asarray(sim.state.m, float)
+        self._mass_contrast = bool(m.max() > 1.5 * m.min())
         self.limit_quadratic = bool(p["limit_quadratic"])
         self.cL, self.cQ = float(sim.av.alpha), float(sim.av.beta)
         self.balsara = bool(sim.av.balsara)
@@ -759,6 +761,13 @@ class EFG(Scheme):
         nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         comp = np.minimum(((v1[L] - v1[K]) * nrm).sum(axis=1), 0.0)
         vsig = ops2.face_max(np.maximum(c1[K], c1[L]) - self.cQ * comp, c1)
+        if self.hourglass > 0 and self._mass_contrast:
+            # the Galerkin force reaches a particle's neighbours whatever their masses (Phi^-T
+            # does not see m): a light particle beside a heavy one feels the subzonal stiffness of
+            # the heavy one's subcells, a frequency sqrt(k m_L / m_K) times its own (measured:
+            # air on water at ratio 100 broke down in 15 steps without this)
+            mr = np.maximum(st.m[L] / st.m[K], st.m[K] / st.m[L])
+            vsig = vsig * np.sqrt(np.maximum(1.0, ops2.face_max(self.hourglass * mr, 1.0)))
         dti = sim.cfl * V1 ** (1.0 / self.dim) / vsig
         k = int(np.argmin(dti))
         sim.dt_next, sim.dt_limiter, sim.vsig = float(dti[k]), k, vsig
