@@ -21,7 +21,8 @@ Balsara factor, quintic spline, 40 neighbours; mfm and efg at their defaults) an
 ``default`` (constant alpha = 1, cubic, 32 neighbours) at ratio 10 (quick; full: 10 and 100 and
 the free surface). **Unsupported schemes are rows, not crashes** (choice): every case runs,
 and a scheme that refuses the problem at set-up (mfm: "supports the ideal gas only" for the
-stiffened gas; efg: a box periodic on every axis and no fixed particles) is recorded with
+stiffened gas; efg: the free surface, a non-periodic axis not closed by ghost walls at both
+ends; efg runs air on water since issue 19) is recorded with
 status "unsupported: <its message>"; one that breaks down while running as "failed at t = ...".
 
 Tables: ``air_water.md`` (one scheme per row: v_rms/c_s at t = 1 at every ratio, ``flow``

@@ -403,9 +403,17 @@ def test_strong_shock_runs_with_the_subzonal_pressures():
 
 
 @pytest.mark.slow
+def test_strong_shock_200():
+    # measured L1 0.0658, max rho 6.900 (1.15 x exact)
+    res, l1, peak, dE = strong_shock(200)
+    assert res.t == pytest.approx(0.012) and l1 <= 0.1 and peak <= 1.5 and dE < 1e-14
+    assert l1 == pytest.approx(0.0658, rel=0.1)
+
+
+@pytest.mark.full
 def test_strong_shock_400():
     # the issue's floor: n = 400 no breakdown, max rho <= 1.5 x exact, L1(rho) <= 0.1; measured
-    # L1 0.0332, max rho 6.900 (1.15 x 5.999), |dE|/E 4e-16, 150 s
+    # L1 0.0332, max rho 6.900 (1.15 x 5.999), |dE|/E 4e-16, 150 s (loaded machine)
     res, l1, peak, dE = strong_shock(400)
     assert res.t == pytest.approx(0.012) and l1 <= 0.1 and peak <= 1.5 and dE < 1e-14
     assert l1 == pytest.approx(0.0332, rel=0.1)
@@ -493,21 +501,38 @@ def gresho_l1(n, t_end=1.0, **kw):
     return prob.measure(res.state, t_end)["l1_vphi"]
 
 
+def test_gresho_16():
+    # issue 19 defaults (limited viscosity, subzonal pressures k = 0.3, shear trigger): measured
+    # 0.163 at 16^2 (issue 9: 0.250)
+    l1 = gresho_l1(16)
+    print(f"Gresho 16^2 t=1: L1(v_phi) {l1:.4f}")
+    assert l1 == pytest.approx(0.163, rel=0.1)
+
+
+@pytest.mark.slow
+def test_gresho_order_16_24_32():
+    # the issue's floors: L1(v_phi) at 32^2 <= 0.087 (ssph's) and order >= 1.0 over 16/24/32;
+    # measured 0.163 / 0.089 / 0.057, order 1.52 (issue 9: 0.1995, order 0.30)
+    ns = np.array([16, 24, 32])
+    l1 = np.array([gresho_l1(int(n)) for n in ns])
+    order = convergence_order(1.0 / ns, l1)
+    print(f"Gresho t=1 L1(v_phi) {dict(zip(ns.tolist(), l1.round(4).tolist()))}, order {order:.2f}")
+    assert l1[-1] <= 0.087 and order >= 1.0
+
+
 @pytest.mark.parametrize("frame,expected", [
-    pytest.param("updated", 0.1270, marks=pytest.mark.full),      # 250 s: not in CI
-    pytest.param("rebuild_every=10", 0.1270, marks=pytest.mark.slow),
-    pytest.param("total", None, marks=pytest.mark.slow)])
+    pytest.param("rebuild_every=10", 0.0498, marks=pytest.mark.full),     # 40 min loaded
+    pytest.param("total", None, marks=pytest.mark.full)])
 def test_gresho_64_per_frame(frame, expected):
-    # measured: updated 0.1270, windows of 10 steps 0.1270 (32^2: 0.200; ssph 32^2: 0.303);
-    # the total frame fails (u < 0 at t ~ 0.47: the pressure-driven mode of a total-Lagrangian
-    # gas under large shear, docs/methods/efg-hydro.md sec. 4)
-    if expected is None:
-        with pytest.raises(ValueError, match=r"efg: particle \d+ has u="):
-            gresho_l1(64, **FRAMES[frame])
-        return
+    # the issue: 64^2 runs in the default frame and in the total frame without failing;
+    # measured (default) L1 0.0498 (issue 9: 0.1270), total frame: see docs sec. 11 (issue 9
+    # broke down at t = 0.47)
     l1 = gresho_l1(64, **FRAMES[frame])
     print(f"Gresho 64^2 t=1 efg frame {frame}: L1(v_phi) {l1:.4f}")
-    assert l1 == pytest.approx(expected, rel=0.1)
+    if expected is not None:
+        assert l1 == pytest.approx(expected, rel=0.1)
+    else:
+        assert np.isfinite(l1)
 
 
 def test_singular_phi_in_the_ilu_is_a_clear_error():

@@ -331,6 +331,16 @@ class EFG(Scheme):
             if np.any(x < sim.box.lo) or np.any(x >= sim.box.hi):
                 raise ValueError("efg walls: every particle (ghost rows included) must lie inside "
                                  "the box [lo, hi)")
+            for a in np.flatnonzero(~np.asarray(sim.box.periodic)):
+                # both ends of a wall axis must be ghost rows: a free surface (fluid particles
+                # outermost, vacuum beyond) would face the other wall across the wrap
+                for end, sel in (("lower", np.argsort(x[:, a])[:max(1, len(x) // 50)]),
+                                 ("upper", np.argsort(x[:, a])[-max(1, len(x) // 50):])):
+                    if not self.fixed[sel].all():
+                        raise ValueError(f"efg: the {end} end of axis {a} is not a wall of fixed "
+                                         "ghost particles (a free surface or an open boundary): "
+                                         "free surfaces are not implemented in efg (docs/methods/"
+                                         "efg-hydro.md sec. 10); use walls or a periodic axis")
             self.box = Box(sim.box.lo, sim.box.hi, periodic=True)
         hg = p["hourglass"]
         if hg is None:
