@@ -53,7 +53,7 @@ from meshless.hydro.efg import cells as efg_cells, limiter as efg_limiter, mass 
 from meshless.errors import Breakdown
 from meshless.geometry import Box
 from meshless.hydro.pairkernels import threads_for
-from meshless.hydro.scheme import Scheme, register
+from meshless.hydro.scheme import Evaluation, Scheme, register
 
 __all__ = ["EFG", "check_support", "Operators"]
 
@@ -679,9 +679,9 @@ class EFG(Scheme):
         c = ev["c"]
         vsig = ops.face_max(np.maximum(c[fc.owner], c[fc.neigh]) - self.cQ * ev["comp"], c)
         h = V ** (1.0 / self.dim)
-        return dict(F=ev["F"], dU=dU, rho=ev["rho"], P=ev["P"], c=c, vsig=vsig,
-                    h=h, V=V, dV=D, Z=sim.state.m.copy(), y=ev["rho"],
-                    info={"momentum_rate": ev["mom"], "cond": ops.solver.cond})
+        return Evaluation(F=ev["F"], dU=dU, rho=ev["rho"], P=ev["P"], c=c, vsig=vsig,
+                          h=h, V=V, dV=D, Z=sim.state.m.copy(), y=ev["rho"],
+                          info={"momentum_rate": ev["mom"], "cond": ops.solver.cond})
 
     def step(self, sim, dt):
         """One RK2-average step (module docstring), all frames; returns the step diagnostics."""
@@ -778,9 +778,6 @@ class EFG(Scheme):
             # air on water at ratio 100 broke down in 15 steps without this)
             mr = np.maximum(st.m[L] / st.m[K], st.m[K] / st.m[L])
             vsig = vsig * np.sqrt(np.maximum(1.0, ops2.face_max(self.hourglass * mr, 1.0)))
-        dti = sim.cfl * V1 ** (1.0 / self.dim) / vsig
-        k = int(np.argmin(dti))
-        sim.dt_next, sim.dt_limiter, sim.vsig = float(dti[k]), k, vsig
         self._t["integrate"] += time.perf_counter() - ti
         total = time.perf_counter() - tt
         info = {"iterations": self._stats["iterations"], "residual": self._stats["residual"],
@@ -794,7 +791,8 @@ class EFG(Scheme):
         # force is exclusive of the issue-19 terms timed inside it
         info["t_force"] = self._t["force"] - self._t["hourglass"] - self._t["limiter"]
         self.history.append(info)
-        return info
+        # the engine takes the next time step from the end state's lengths and signal speeds
+        return {**info, "h": V1 ** (1.0 / self.dim), "vsig": vsig}
 
     _cond_last = float("nan")
 
