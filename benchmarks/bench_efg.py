@@ -137,8 +137,14 @@ def main(argv=None):
     ap.add_argument("--window", type=int, default=10, help="rebuild_every K (the 2D default)")
     ap.add_argument("--floor", type=float, default=5.0,
                     help="issue 19: the default windowed efg step <= 5x ssph's")
+    ap.add_argument("--frames", default="all",
+                    help="comma-separated subset of updated, window, total (default all)")
     ARGS = a = ap.parse_args(argv)
     names = ["ssph", *configs(a.window)]
+    if a.frames != "all":
+        want = {f.strip() for f in a.frames.split(",")}
+        names = ["ssph"] + [n for n in configs(a.window)
+                            if (n.split("=")[0] if "=" in n else n).replace("rebuild_every", "window") in want]
     # warm-up: compile every numba kernel on a small set (excluded from the timings)
     small = problem(900)
     for name in names:

@@ -249,6 +249,25 @@ class EFG(Scheme):
         this many steps (10) and reused in between.
     min_singular : float
         The initial set is rejected when sigma_min(Phi) is below it (1e-3).
+    rebuild_shear : float or None
+        With windows: rebuild also at the first step where some pair of face neighbours has
+        moved relative to each other by more than this fraction of its distance (0.05; None
+        off).
+    hourglass : float or None
+        Merit factor k of the subzonal pressures on the subcells (:mod:`~meshless.hydro.efg.
+        subcells`, docs/methods/efg-hydro.md sec. 11.2); None: 1 in 1D, 0.3 in 2D, 0 in 3D
+        (no subcells there); 0 switches them off.
+    hourglass_ref : "evolved", "geometric" or None
+        What xi (the particle's offset relative to its subzones) is: integrated from the
+        subcell fluxes (1D default), or the offset from the cell centroid relative to the
+        initial one, re-read at every rebuild (2D default).
+    hourglass_tau : float or None
+        Optional relaxation of xi on tau l / c (None: none).
+    limiter : "vanleer", "minmod" or "none"
+        The edge viscosity acts on the jump left by a limited linear reconstruction of the
+        velocities (:mod:`~meshless.hydro.efg.limiter`, sec. 11.3); "none": the raw jump.
+    limit_quadratic : bool
+        The quadratic term uses the limited jump too (True).
     """
 
     name = "efg"
