@@ -18,6 +18,22 @@
 * beyond the list: the semi-discrete energy rate vanishes for every mass option, any EOS
   (stiffened gas), the order-2 basis, and the measured failure on Toro's strong shock.
 
+Issue 19 (disorder control, a viscosity that spares shear, walls):
+
+* the subcell operator (subcells.py): the subcells add up to the cell, rows sum to zero, the
+  subcell patch test, zero centroid offsets on a lattice;
+* momentum every evaluation and the semi-discrete energy identity with the subzonal pressures
+  active (1D evolved, 2D geometric; lu and cg-ilu), and the accelerations differ without them;
+* energy over 600 Sod steps (the term active) and uniform pressure on a jittered set (the term at
+  its initial reference) as above;
+* Toro 3 runs (n = 100 default, 200 slow, 400 full: L1 <= 0.1, max rho <= 1.5 x exact) and
+  breaks down without the term; the linear sound wave second order with the limited viscosity,
+  first order with the raw jump;
+* walls: the hydrostatic column (v_rms/c_s <= 1e-4), Sod with walls, air on water ratio 10
+  (slow, <= 2e-4) and 100 (full); an open axis refused;
+* Gresho 16^2 pinned; 16/24/32 (slow): the issue's floors with hourglass=0, the default's values;
+  64^2 in both frames (full); KH 24^2 to t = 2 (slow), 48^2 with and without the term (full).
+
 Measured values are printed (``pytest -s``); the pins are within ~10% of them.
 """
 import functools
