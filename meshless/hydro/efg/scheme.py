@@ -43,11 +43,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from meshless import kernels as _kernels
 from meshless import mls
-from meshless.hydro.efg import cells as efg_cells, mass as efg_mass
+
+from meshless.hydro.efg import cells as efg_cells, limiter as efg_limiter, mass as efg_mass, \
+    subcells as efg_subcells
 from meshless.errors import Breakdown
+from meshless.geometry import Box
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.scheme import Evaluation, Scheme, register
 
@@ -58,10 +62,27 @@ REBUILD_DEFAULT = {1: 0, 2: 10, 3: 10}
 #: ... and earlier, as soon as some volume has changed by more than this fraction since the
 #: last rebuild (frozen operators are first-order wrong in the deformation: strong compression)
 REBUILD_STRAIN = 0.05
+#: ... or as soon as some pair of face neighbours has moved by more than this fraction of its
+#: distance relative to each other (shear: the volumes do not see it)
+REBUILD_SHEAR = 0.05
 #: default support of the order-2 basis (order 1: kappa = 2, from the default neighbours)
 ORDER2_KAPPA = 2.5
 #: the smallest singular value of Phi below which the initial set is rejected
 MIN_SINGULAR = 1e-3
+#: merit factor k of the subzonal (hourglass) pressures (subcells.py, S2) and the reference of xi,
+#: per dimension (docs/methods/efg-hydro.md sec. 11); k = 0 switches them off
+HOURGLASS_DEFAULT = {1: 1.0, 2: 0.3, 3: 0.0}
+HOURGLASS_REF_DEFAULT = {1: "evolved", 2: "geometric", 3: "geometric"}
+
+
+#: limiters of the edge viscosity's linear reconstruction ("none": the raw jump, issue 9)
+LIMITERS = tuple(efg_limiter.LIMITERS)
+LIMITER_DEFAULT = "vanleer"
+#: the shock switch of the reconstruction: none below a compression -div v l / c of the first
+#: value, full viscosity above the second (linear in between)
+SHOCK_ON = (0.02, 0.1)
+#: below eta = s / l = ETA_CRIT the reconstruction fades (full viscosity for close pairs)
+ETA_CRIT, ETA_FOLD = 0.5, 0.2
 
 
 def _kappa_from_neighbours(n_ngb, dim):
@@ -78,13 +99,19 @@ class Operators:
     (:class:`~meshless.hydro.efg.mass.MassSolver`), ``times`` (seconds per phase).
     """
 
+    @property
+    def Bsub(self):
+        """The subcell operator B_sub,a = S_a Psi_all (formed on demand: the scheme applies S_a
+        and Psi_all separately)."""
+        return None if self.sub is None else self.sub.operator(self.psi_all)
+
     def face_max(self, values, floor):
         """max(floor_K, max over the faces f of cell K of values_f), per particle."""
         v2 = np.concatenate([values, values])[self._inc_order]
         return np.maximum(floor, np.maximum.reduceat(v2, self._inc_start))
 
     def __init__(self, x, H, box, m, order, kernel, mass, tol, maxiter, precond=None,
-                 cond=False):
+                 cond=False, subcells=False):
         n = x.shape[0]
         self.x = x
         self.H = H
@@ -93,15 +120,28 @@ class Operators:
         self.faces = efg_cells.cells(x, box)
         t1 = time.perf_counter()
         tm["cells"] = t1 - t0
-        # one MLS call for the particles (rows 0..n-1: Phi) and the face points (Psi)
-        pts = np.concatenate([x, self.faces.qp])
+        # one MLS call for the particles (rows 0..n-1: Phi), the face points (Psi) and, with
+        # the subcells, the Voronoi vertices (2D)
+        nq = self.faces.qp.shape[0]
+        parts = [x, self.faces.qp]
+        if subcells and self.faces.vpts is not None:
+            parts.append(self.faces.vpts)
+        pts = np.concatenate(parts)
         both = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
                                    box=box).phi
         self.phi = both[:n]
-        psi = both[n:]
+        psi = both[n:n + nq]
         t2 = time.perf_counter()
         tm["shape"] = t2 - t1
         self.B = efg_cells.face_operator(self.faces, psi, n)
+        self.sub = self.psi_all = self.psi_allT = None
+        tm["subcells"] = 0.0
+        if subcells:
+            ts = time.perf_counter()
+            self.sub = efg_subcells.Subcells(self.faces, n)
+            self.psi_all = sp.csr_matrix(both)
+            self.psi_allT = self.psi_all.T                  # CSC view, no copy
+            tm["subcells"] = time.perf_counter() - ts
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
         self.absBT = tuple(abs(b).T for b in self.B) if mass in ("cg", "cg-ilu") else None
         self.vol = self.faces.volume
@@ -110,7 +150,7 @@ class Operators:
         self._inc_order = np.argsort(inc, kind="stable")
         self._inc_start = np.searchsorted(inc[self._inc_order], np.arange(n))
         t3 = time.perf_counter()
-        tm["operator"] = t3 - t2
+        tm["operator"] = t3 - t2 - tm["subcells"]          # exclusive of the subcells
         if mass == "cg-ilu" and precond is None:
             precond = efg_mass.ilu(self.phi)
         self.solver = efg_mass.MassSolver(self.phi, m, mass, tol, maxiter, precond=precond)
@@ -209,6 +249,25 @@ class EFG(Scheme):
         this many steps (10) and reused in between.
     min_singular : float
         The initial set is rejected when sigma_min(Phi) is below it (1e-3).
+    rebuild_shear : float or None
+        With windows: rebuild also at the first step where some pair of face neighbours has
+        moved relative to each other by more than this fraction of its distance (0.05; None
+        off).
+    hourglass : float or None
+        Merit factor k of the subzonal pressures on the subcells (:mod:`~meshless.hydro.efg.
+        subcells`, docs/methods/efg-hydro.md sec. 11.2); None: 1 in 1D, 0.3 in 2D, 0 in 3D
+        (no subcells there); 0 switches them off.
+    hourglass_ref : "evolved", "geometric" or None
+        What xi (the particle's offset relative to its subzones) is: integrated from the
+        subcell fluxes (1D default), or the offset from the cell centroid relative to the
+        initial one, re-read at every rebuild (2D default).
+    hourglass_tau : float or None
+        Optional relaxation of xi on tau l / c (None: none).
+    limiter : "vanleer", "minmod" or "none"
+        The edge viscosity acts on the jump left by a limited linear reconstruction of the
+        velocities (:mod:`~meshless.hydro.efg.limiter`, sec. 11.3); "none": the raw jump.
+    limit_quadratic : bool
+        The quadratic term uses the limited jump too (True).
     """
 
     name = "efg"
@@ -219,7 +278,9 @@ class EFG(Scheme):
     default_neighbours = {d: (2.0 ** d) * _kernels.unit_ball_volume(d) for d in (1, 2, 3)}
     defaults = {"kappa": None, "order": 1, "frame": "updated", "rebuild_every": None,
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
-                "rebuild_strain": REBUILD_STRAIN, "min_singular": MIN_SINGULAR}
+                "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
+                "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
+                "limiter": None, "limit_quadratic": True}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -258,6 +319,10 @@ class EFG(Scheme):
         self.rebuild_strain = float(p["rebuild_strain"])
         if not self.rebuild_strain > 0:
             raise ValueError(f"efg rebuild_strain={p['rebuild_strain']!r} must be > 0 (e.g. 0.05)")
+        rs = p["rebuild_shear"]
+        if not (rs is None or (np.isfinite(rs) and rs > 0)):
+            raise ValueError(f"efg rebuild_shear={rs!r} must be None (off) or > 0 (e.g. 0.05)")
+        self.rebuild_shear = None if rs is None else float(rs)
         mass = p["mass"]
         self.mass = ("lu" if dim == 1 else "cg-ilu") if mass is None else mass
         if self.mass not in efg_mass.METHODS:
@@ -268,12 +333,68 @@ class EFG(Scheme):
         self.ilu_every = int(p["ilu_every"])
         if self.ilu_every < 1:
             raise ValueError(f"efg ilu_every={p['ilu_every']!r} must be >= 1")
-        if sim.box is None or not np.all(sim.box.periodic):
-            raise ValueError("efg needs a box periodic on every axis (walls and open boundaries "
-                             "are not implemented): use the problems' boundary='periodic'")
-        if sim.state.fixed.any():
-            raise ValueError("efg does not support fixed (wall) particles: use "
-                             "boundary='periodic'")
+        if sim.box is None:
+            raise ValueError("efg needs a box (periodic axes, or walls made of fixed ghost rows)")
+        self.fixed = np.asarray(sim.state.fixed, bool)
+        self.box = sim.box
+        if not np.all(sim.box.periodic):
+            # walls: the ghost rows of fixed particles continue the lattice beyond each wall
+            # (the hydrostatic problems); the cells and the shape functions are built in the
+            # box made periodic on every axis, so the outermost ghost rows of the two walls face
+            # each other across the wrap, as far from the fluid as the ghost rows are thick
+            # (docs/methods/efg-hydro.md sec. 7)
+            if not self.fixed.any():
+                raise ValueError("efg: a non-periodic axis needs walls of fixed ghost particles "
+                                 "(open boundaries are not implemented): use the problems' "
+                                 "boundary='periodic', or a problem with wall rows")
+            x = sim.state.x
+            if np.any(x < sim.box.lo) or np.any(x >= sim.box.hi):
+                raise ValueError("efg walls: every particle (ghost rows included) must lie inside "
+                                 "the box [lo, hi)")
+            for a in np.flatnonzero(~np.asarray(sim.box.periodic)):
+                # both ends of a wall axis must be ghost rows: a free surface (fluid particles
+                # outermost, vacuum beyond) would face the other wall across the wrap
+                for end, sel in (("lower", np.argsort(x[:, a])[:max(1, len(x) // 50)]),
+                                 ("upper", np.argsort(x[:, a])[-max(1, len(x) // 50):])):
+                    if not self.fixed[sel].all():
+                        raise ValueError(f"efg: the {end} end of axis {a} is not a wall of fixed "
+                                         "ghost particles (a free surface or an open boundary): "
+                                         "free surfaces are not implemented in efg (docs/methods/"
+                                         "efg-hydro.md sec. 10); use walls or a periodic axis")
+            self.box = Box(sim.box.lo, sim.box.hi, periodic=True)
+        hg = p["hourglass"]
+        if hg is None:
+            hg = HOURGLASS_DEFAULT[dim]
+        if not (isinstance(hg, (int, float, np.floating)) and np.isfinite(hg) and hg >= 0):
+            raise ValueError(f"efg hourglass={hg!r} must be a number >= 0 (the subzonal "
+                             f"pressure's merit factor k; {HOURGLASS_DEFAULT[dim]} by default in {dim}D, 0 off)")
+        if hg > 0 and not efg_subcells.supported(dim):
+            raise ValueError(f"efg hourglass={hg!r}: the subcells are built in 1D and 2D only; "
+                             "use hourglass=0 in 3D")
+        self.hourglass = float(hg)
+        tau = p["hourglass_tau"]
+        if tau is not None and not (np.isfinite(tau) and tau > 0):
+            raise ValueError(f"efg hourglass_tau={tau!r} must be None (no relaxation) or > 0 "
+                             "(relaxation time of xi in units of l / c)")
+        self.hourglass_tau = None if tau is None else float(tau)
+        ref = p["hourglass_ref"]
+        if ref is None:
+            ref = HOURGLASS_REF_DEFAULT[dim]
+        if ref not in ("geometric", "evolved"):
+            raise ValueError(f"efg hourglass_ref={ref!r}: choose 'geometric' (xi from the cells at "
+                             "every rebuild, evolved in between) or 'evolved' (xi integrated only)")
+        self.hourglass_ref = ref
+        lim = p["limiter"]
+        if lim is None:
+            lim = LIMITER_DEFAULT
+        if lim not in LIMITERS:
+            raise ValueError(f"efg limiter={lim!r}: choose one of {', '.join(map(repr, LIMITERS))}"
+                             " (the edge viscosity on the velocity jump left by a limited linear "
+                             "reconstruction; 'none': the raw jump)")
+        self.limiter = lim
+        m = np.asarray(sim.state.m, float)
+        self._mass_contrast = bool(m.max() > 1.5 * m.min())
+        self.limit_quadratic = bool(p["limit_quadratic"])
         self.cL, self.cQ = float(sim.av.alpha), float(sim.av.beta)
         self.balsara = bool(sim.av.balsara)
         if sim.av.switch is not None:
@@ -298,9 +419,13 @@ class EFG(Scheme):
             if rho0 is not None:
                 st.V = st.m / np.asarray(rho0, dtype=float)
             else:
-                st.V = efg_cells.cells(st.x, sim.box).volume.copy()
+                st.V = efg_cells.cells(st.x, self.box).volume.copy()
             st.H = self._support(st.V)
             ops = self._build(sim, st.x, st.V)
+            if self.hourglass > 0:
+                ex["efg_xi"] = np.zeros_like(st.x)
+                # the initial arrangement is the reference of the subzonal strains: xi = 0 at t = 0
+                ex["efg_xi_ref"] = ops.sub.offset.copy()
             self.sigma_min = check_support(ops.phi, self.kappa, self.default_equiv(), self.dim,
                                            self.order, float(self.params["min_singular"]))
             if self.rebuild_every != 0:
@@ -309,6 +434,9 @@ class EFG(Scheme):
             if self.rebuild_every != 0:
                 # recompute the reference operators deterministically from the stored reference
                 self._ops = self._build(sim, ex["efg_X"], ex["efg_Vref"])
+        if self.hourglass > 0 and "efg_xi" not in ex:
+            raise ValueError("efg restart: the checkpoint has no hourglass state (efg_xi); it was "
+                             "written with hourglass=0: restart with hourglass=0")
         if self.mass == "cg-ilu" and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
 
@@ -319,9 +447,9 @@ class EFG(Scheme):
         return self.kappa * np.asarray(V, float) ** (1.0 / self.dim)
 
     def _build(self, sim, x, V, precond=None, cond=True):
-        ops = Operators(np.array(x), self._support(V), sim.box, sim.state.m, self.order,
+        ops = Operators(np.array(x), self._support(V), self.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
-                        cond=cond)
+                        cond=cond, subcells=self.hourglass > 0)
         for k, v in ops.times.items():
             self.timers[k] = self.timers.get(k, 0.0) + v
         self._builds += 1
@@ -345,11 +473,11 @@ class EFG(Scheme):
             return None
         x, V = ex["efg_ilu_x"], ex["efg_ilu_V"]
         phi = mls.shape_functions(x, x, self._support(V), order=self.order,
-                                  kernel=sim.kernel_name, derivatives=0, box=sim.box).phi
+                                  kernel=sim.kernel_name, derivatives=0, box=self.box).phi
         return efg_mass.ilu(phi)
 
     # ------------------------------------------------------------------ one evaluation
-    def _stage(self, sim, ops, x, v, u, V, uhat, acc, fresh):
+    def _stage(self, sim, ops, x, v, u, V, uhat, acc, fresh, xi=None):
         """Forces at one state: returns a dict with the particle force g + F_visc, the
         divergence closure and what the time step needs. ``uhat``: None (the operators are
         used as they are: built at x, or frozen since the last rebuild) or the displacement
@@ -363,7 +491,11 @@ class EFG(Scheme):
         P = sim.eos.pressure(rho, u)
         c = sim.eos.sound_speed(rho, u)
         B, BT = ops.B, ops.BT
-        if uhat is None:
+        merged = self.hourglass > 0 and uhat is None
+        if merged:
+            cof = None
+            f = None          # cell and subzonal pressures in one pass below
+        elif uhat is None:
             cof = None
             f = np.stack([BT[a] @ P for a in range(dim)], axis=1)
         else:
@@ -375,6 +507,18 @@ class EFG(Scheme):
             cof = _cofactor(F)
             f = np.stack([sum(BT[b] @ (P * cof[:, a, b]) for b in range(dim))
                           for a in range(dim)], axis=1)
+        dp = None
+        if self.hourglass > 0:
+            # subzonal pressures (subcells.py, S2) through the subcell operator
+            th = time.perf_counter()
+            dp = ops.sub.pressures(xi, rho, c, self.hourglass)
+            if merged:
+                # the cell operator is the sum of its subcells' (the internal sides cancel), so
+                # B^T p + B_sub^T dp = B_sub^T (p[cell] + dp): one pass through Psi_all
+                f = ops.sub.force(ops.psi_allT, P[ops.sub.cell] + dp)
+            else:
+                f = f + ops.sub.force(ops.psi_allT, dp)
+            self._t["hourglass"] += time.perf_counter() - th
         scale = None
         if ops.solver.method in ("cg", "cg-ilu"):
             aP = np.abs(P)
@@ -388,12 +532,17 @@ class EFG(Scheme):
         if fresh:
             nrm = fc.normal
         else:
-            d = sim.box.minimum_image(x[L] - x[K])
+            d = self.box.minimum_image(x[L] - x[K])
             nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         w = ((v[L] - v[K]) * nrm).sum(axis=1)
         comp = np.minimum(w, 0.0)
-        q = 0.5 * (rho[K] + rho[L]) * (self.cQ * comp * comp
-                                      + self.cL * 0.5 * (c[K] + c[L]) * (-comp))
+        tl = time.perf_counter()
+        wq = comp if self.limiter == "none" else \
+            np.where(w < 0.0, np.minimum(self._limited_jump(self.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
+        self._t["limiter"] += time.perf_counter() - tl
+        wQ = comp if self.limit_quadratic is False else wq
+        q = 0.5 * (rho[K] + rho[L]) * (self.cQ * wQ * wQ
+                                      + self.cL * 0.5 * (c[K] + c[L]) * (-wq))
         if self.balsara and dim > 1:
             q = q * self._balsara(fc, K, L, nrm, v, c, V, x.shape[0])
         qa = q * fc.area
@@ -405,12 +554,24 @@ class EFG(Scheme):
         Ftot = g + Fv
         if acc is not None:
             Ftot = Ftot + m[:, None] * acc
+        if self.fixed.any():
+            Ftot[self.fixed] = 0.0                  # the wall rows do not move
         tot = np.abs(g).sum()
-        mom = float(np.abs(Ftot.sum(axis=0)).max() / tot) if (acc is None and tot > 0) else 0.0
+        mom = float(np.abs(Ftot.sum(axis=0)).max() / tot) \
+            if (acc is None and tot > 0 and not self.fixed.any()) else 0.0
         self._t["force"] += t1 - t0 + (time.perf_counter() - t2)
         self._t["solve"] += t2 - t1
         self._acc_stats(sf, "forces")
-        return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom)
+        return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom,
+                    dp=dp, xi=xi, V=V, merged=merged)
+
+    def _limited_jump(self, box, fc, K, L, x, v, V, c, w):
+        """The normal velocity jump across each face left by a limited linear reconstruction
+        (:mod:`meshless.hydro.efg.limiter`; docs/methods/efg-hydro.md sec. 11.3): a linear field
+        gives 0, a smooth wave O(l^2), a step or a strong compression the full jump."""
+        d = box.minimum_image(x[L] - x[K])
+        return efg_limiter.limited_jump(K, L, d, fc.area, v, V, c, self.limiter,
+                                        (ETA_CRIT, ETA_FOLD), SHOCK_ON)
 
     def _balsara(self, fc, K, L, nrm, v, c, V, n):
         """Face factor (f_K + f_L)/2 with the Balsara (1995) shear switch per cell,
@@ -444,7 +605,12 @@ class EFG(Scheme):
         t1 = time.perf_counter()
         dim = self.dim
         B = ops.B
-        if ev["cof"] is None:
+        Dsub = None
+        if ev["merged"]:
+            # the transpose of the merged force: D_K = sum over the subcells of K of D_r
+            Dsub = ops.sub.flux(ops.psi_all, chat)
+            D = np.bincount(ops.sub.cell, weights=Dsub, minlength=chat.shape[0])
+        elif ev["cof"] is None:
             D = sum(B[a] @ chat[:, a] for a in range(dim))
         else:
             cof = ev["cof"]
@@ -455,10 +621,41 @@ class EFG(Scheme):
         work = ev["qa"] * ((vb[L] - vb[K]) * ev["nrm"]).sum(axis=1)      # <= 0 when compressing
         heat = -0.5 * (np.bincount(K, weights=work, minlength=n) + np.bincount(L, weights=work, minlength=n))
         dU = -ev["P"] * D + heat
+        dxi = None
+        th = time.perf_counter()
+        if self.hourglass > 0:
+            # subcell fluxes (S1): the work of the subzonal pressures is heat, and xi follows (S3)
+            sub = ops.sub
+            if Dsub is None:
+                Dsub = ops.sub.flux(ops.psi_all, chat)
+            dU = dU - np.bincount(sub.cell, weights=ev["dp"] * Dsub, minlength=n)
+            dxi = sub.xi_rate(Dsub)
+            if self.hourglass_tau is not None:
+                dxi = dxi - ev["xi"] * (ev["c"] / (self.hourglass_tau * ev["V"] ** (1.0 / dim)))[:, None]
+            self._t["hourglass"] += time.perf_counter() - th
+        if self.fixed.any():
+            dU[self.fixed] = 0.0
+            D = np.where(self.fixed, 0.0, D)
+            if dxi is not None:
+                dxi[self.fixed] = 0.0
         self._t["solve"] += t1 - t0
         self._t["force"] += time.perf_counter() - t1
         self._acc_stats(sc, "kinematics")
+        self._dxi = dxi
         return dU, D, chat + vbar
+
+    def _face_strain(self, sim, x, X):
+        """max over the faces of the frozen operators of |(x_L - x_K) - (X_L - X_K)| / s_KL:
+        the deformation (shear included) of the particle pairs since the window's rebuild."""
+        fc = self._ops.faces
+        K, L = fc.owner, fc.neigh
+        dd = self.box.minimum_image(x[L] - x[K]) - self.box.minimum_image(X[L] - X[K])
+        return float(np.sqrt(np.max((dd * dd).sum(axis=1) / fc.sep ** 2)))
+
+    def _xi_geometric(self, sim, ops):
+        """xi of operators built at the current positions: the generators' offsets from their
+        cells' centroids relative to the initial ones (subcells.py, "reference")."""
+        return ops.sub.offset - sim.state.extra["efg_xi_ref"]
 
     def _acc_stats(self, s, solve="mass"):
         self._stats["iterations"] += s.iterations
@@ -469,7 +666,7 @@ class EFG(Scheme):
             bad[solve] = max(bad.get(solve, 0.0), s.scaled)
 
     def _reset_counters(self):
-        self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0}
+        self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0, "hourglass": 0.0, "limiter": 0.0}
         self._stats = {"iterations": 0, "solves": 0, "residual": 0.0}
 
     def _fresh_ops(self, sim, x, V, step, first=True):
@@ -495,7 +692,11 @@ class EFG(Scheme):
         """Semi-discrete rates at (x, v, u, V) with operators built at x (E1-E6)."""
         self._reset_counters()
         ops = self._build(sim, x, V, precond=self._ilu if self.mass == "cg-ilu" else None)
-        ev = self._stage(sim, ops, x, v, u, V, None, None, True)
+        xi = None
+        if self.hourglass > 0:
+            xi = self._xi_geometric(sim, ops) if self.hourglass_ref == "geometric" \
+                else sim.state.extra["efg_xi"]
+        ev = self._stage(sim, ops, x, v, u, V, None, None, True, xi)
         dU, D, _ = self._rates(sim, ops, ev, v)
         efg_mass.report_convergence(sim, self._stats, self.mass, self.tol, self.maxiter)
         fc = ops.faces
@@ -529,7 +730,9 @@ class EFG(Scheme):
             if self.frame == "updated":
                 ref = int(ex["efg_refstep"][0])
                 strain = float(np.max(np.abs(V0 / ex["efg_Vref"] - 1.0)))
-                if step - ref >= self.rebuild_every or strain > self.rebuild_strain:
+                shear = self._face_strain(sim, x0, ex["efg_X"]) if self.rebuild_shear else 0.0
+                if step - ref >= self.rebuild_every or strain > self.rebuild_strain \
+                        or shear > self.rebuild_shear:
                     self._set_reference(sim, x0, V0, step)
             ops1 = ops2 = self._ops
             fresh1 = int(ex["efg_refstep"][0]) == step
@@ -539,14 +742,20 @@ class EFG(Scheme):
             fresh1 = True
             uh0 = None
         # ---- stage 1 at S0
-        e1 = self._stage(sim, ops1, x0, v0, u0, V0, uh0, acc, fresh1)
+        hg = self.hourglass > 0
+        xi0 = None
+        if hg:
+            xi0 = self._xi_geometric(sim, ops1) if fresh1 and self.hourglass_ref == "geometric" \
+                else ex["efg_xi"]
+        e1 = self._stage(sim, ops1, x0, v0, u0, V0, uh0, acc, fresh1, xi0)
         a0 = e1["F"] / m[:, None]
         vb1 = v0 + 0.5 * dt * a0
         dU1, D1, ch1 = self._rates(sim, ops1, e1, vb1)
         ti = time.perf_counter()
-        xh = sim.box.wrap(x0 + 0.5 * dt * vb1)
+        xh = self.box.wrap(x0 + 0.5 * dt * vb1)
         uh = u0 + 0.5 * dt * dU1 / m
         Vh = V0 + 0.5 * dt * D1
+        xih = xi0 + 0.5 * dt * self._dxi if hg else None     # (windows; rebuilt below otherwise)
         self._check(sim, uh, Vh, xh, vb1, sim.t + 0.5 * dt)
         self._t["integrate"] += time.perf_counter() - ti
         # ---- stage 2 at S_half
@@ -557,18 +766,22 @@ class EFG(Scheme):
             uhh = None
         if sim.accel is not None:
             acc = np.asarray(sim.accel(xh, sim.t + 0.5 * dt), float).reshape(x0.shape)
-        e2 = self._stage(sim, ops2, xh, vb1, uh, Vh, uhh, acc, not window)
+        if hg and not window and self.hourglass_ref == "geometric":
+            xih = self._xi_geometric(sim, ops2)
+        e2 = self._stage(sim, ops2, xh, vb1, uh, Vh, uhh, acc, not window, xih)
         ah = e2["F"] / m[:, None]
         vb2 = v0 + 0.5 * dt * ah
         dU2, D2, ch2 = self._rates(sim, ops2, e2, vb2)
         ti = time.perf_counter()
-        x1 = sim.box.wrap(x0 + dt * vb2)
+        x1 = self.box.wrap(x0 + dt * vb2)
         v1 = v0 + dt * ah
         u1 = u0 + dt * dU2 / m
         V1 = V0 + dt * D2
         self._check(sim, u1, V1, x1, v1, sim.t + dt)
         if uh0 is not None:
             ex["efg_uhat"] = uh0 + dt * ch2
+        if hg:
+            ex["efg_xi"] = xi0 + dt * self._dxi
         st.x, st.v, st.u, st.V = x1, v1, u1, V1
         st.H = ops2.H if window else self._support(V1)
         st.rho, st.p, st.c = e2["rho"], e2["P"], e2["c"]
@@ -578,10 +791,17 @@ class EFG(Scheme):
         c1 = sim.eos.sound_speed(m / V1, u1)
         fc = ops2.faces
         K, L = fc.owner, fc.neigh
-        d = sim.box.minimum_image(x1[L] - x1[K])
+        d = self.box.minimum_image(x1[L] - x1[K])
         nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
         comp = np.minimum(((v1[L] - v1[K]) * nrm).sum(axis=1), 0.0)
         vsig = ops2.face_max(np.maximum(c1[K], c1[L]) - self.cQ * comp, c1)
+        if self.hourglass > 0 and self._mass_contrast:
+            # the Galerkin force reaches a particle's neighbours whatever their masses (Phi^-T
+            # does not see m): a light particle beside a heavy one feels the subzonal stiffness of
+            # the heavy one's subcells, a frequency sqrt(k m_L / m_K) times its own (measured:
+            # air on water at ratio 100 broke down in 15 steps without this)
+            mr = np.maximum(st.m[L] / st.m[K], st.m[K] / st.m[L])
+            vsig = vsig * np.sqrt(np.maximum(1.0, ops2.face_max(self.hourglass * mr, 1.0)))
         self._t["integrate"] += time.perf_counter() - ti
         total = time.perf_counter() - tt
         efg_mass.report_convergence(sim, self._stats, self.mass, self.tol, self.maxiter)
@@ -589,10 +809,12 @@ class EFG(Scheme):
                 "solves": self._stats["solves"], "cond": self._cond_of(ops1, ops2),
                 "momentum_rate": max(e1["mom"], e2["mom"]), "builds": self._builds - builds0,
                 "t_step": total}
-        for key in ("cells", "shape", "operator", "precond"):
+        for key in ("cells", "shape", "operator", "subcells", "precond"):
             info[f"t_{key}"] = self.timers.get(key, 0.0) - timers0.get(key, 0.0)
         for key, val in self._t.items():
             info[f"t_{key}"] = val
+        # force is exclusive of the issue-19 terms timed inside it
+        info["t_force"] = self._t["force"] - self._t["hourglass"] - self._t["limiter"]
         self.history.append(info)
         # the engine takes the next time step from the end state's lengths and signal speeds
         return {**info, "h": V1 ** (1.0 / self.dim), "vsig": vsig}
