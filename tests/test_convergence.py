@@ -24,8 +24,12 @@ from meshless.hydro.efg import mass as efg_mass
 
 
 def run_sod(**kw):
+    """efg's Sod (n = 100) to t = 0.1: with maxiter=1 and mass='cg' the wrong accelerations
+    tangle the nodes by t ~ 0.2 (the MLS basis then fails with its own clear error, since the
+    subzonal pressures of issue 19); to t = 0.1 both CG options run and are measurably wrong
+    (rho off by 1.0e-3 against the converged run)."""
     prob = problems.get("sod", n=100)
-    return prob, hydro.run(prob, scheme="efg", progress=False, **kw)
+    return prob, hydro.run(prob, scheme="efg", progress=False, **{"t_end": 0.1, **kw})
 
 
 @pytest.mark.parametrize("mass", ["cg", "cg-ilu"])
@@ -49,7 +53,7 @@ def test_efg_maxiter_1_on_sod_warns_naming_the_residual(mass):
     assert worst >= first
     # and the answer is measurably wrong (the reason for the warning): rho off against lu
     good = problems.get("sod", n=100)
-    ref = hydro.run(good, scheme="efg", progress=False)
+    ref = hydro.run(good, scheme="efg", progress=False, t_end=0.1)
     assert abs(prob.errors(res.state)["rho"] - good.errors(ref.state)["rho"]) > 1e-4
 
 

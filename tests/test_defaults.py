@@ -42,7 +42,7 @@ def test_table():
     assert defaults("ve", 1) == {"kernel": "cubic", "neighbours": 8.0, "av": {},
                                  "source": "scheme"}
     assert defaults("ve", 2) == defaults("ssph", 2)
-    assert defaults("mfm", 2) == {"kernel": "cubic", "neighbours": 20.0, "av": {}, "source": "own"}
+    assert defaults("mfm", 2) == {"kernel": "cubic", "neighbours": 16.0, "av": {}, "source": "own"}
     assert defaults("efg", 1)["neighbours"] == 4.0 and defaults("efg", 1)["source"] == "own"
     # a copy: editing the returned dict does not change the table
     d = defaults("ssph", 2)
@@ -88,7 +88,7 @@ def test_simulation_takes_the_table_when_nothing_is_passed():
         assert (sim.kernel_name, sim.n_ngb, sim.av) == ("wendland_c4", 7.0 * dim,
                                                         hydro.Viscosity())
     sim = Simulation(problems.get("kh", n=16), "mfm")
-    assert sim.kernel_name == "cubic" and sim.n_ngb == 20.0
+    assert sim.kernel_name == "cubic" and sim.n_ngb == 16.0
 
 
 def test_2d_defaults_are_the_former_flow_settings_bitwise():

@@ -54,6 +54,8 @@ def energy_error(sim, dt, steps):
 #: MLS matrix Phi singular at kappa = 2); its momentum and energy are tested on jittered lattices
 #: in tests/test_efg_hydro.py (test_momentum_every_evaluation_and_over_a_run, test_energy_*)
 RANDOM_SET_SCHEMES = sorted(s for s in SCHEMES if s != "efg")
+#: schemes whose step conserves the total energy exactly (no leapfrog error to measure)
+EXACT_ENERGY = {"mfm"}
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -77,9 +79,15 @@ def test_conservation(scheme, dim):
     err1 = energy_error(sim, dt, 100)
     drift = testing.assert_conserves([initial, sim.state], momentum=1e-12)["momentum"]
     err2 = energy_error(make(scheme, dim), dt / 2, 200)
-    ratio = err1 / err2
-    print(scheme, dim, "energy error ratio", ratio, "momentum drift", drift)
-    assert 3.0 < ratio < 5.0, (err1, err2, ratio)
+    print(scheme, dim, "energy errors", err1, err2, "momentum drift", drift)
+    if scheme in EXACT_ENERGY:
+        # the step kicks the total energy itself (mfm's conserved-variable KDK, issue 20):
+        # round-off at both steps (measured 1.3e-16 / 1.3e-16 in 2D, 1.3e-16 in 3D); its
+        # (v, u) leapfrog's O(dt^2) ratio is tests/test_mfm.py::test_conservation
+        assert err1 < 1e-13 and err2 < 1e-13, (err1, err2)
+    else:
+        ratio = err1 / err2
+        assert 3.0 < ratio < 5.0, (err1, err2, ratio)
 
 
 def test_time_dependent_viscosity_conserves():

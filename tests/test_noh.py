@@ -74,7 +74,9 @@ def test_noh_1d_every_scheme(scheme):
     assert m["post_shock_rho"] == pytest.approx(POST_SHOCK[scheme], rel=5e-3)
     if scheme == "efg":
         assert abs(E[-1] - E[0]) / E[0] < 1e-13
-        assert m["l1_rho"] == pytest.approx(0.074, rel=0.1)     # Spheral: SPH 0.054, CRKSPH 0.051
+        # 0.074 before issue 19; 0.0660 with its subzonal pressures and limited edge viscosity
+        # (the wall-heating dip shallower). Spheral: SPH 0.054, CRKSPH 0.051
+        assert m["l1_rho"] == pytest.approx(0.0660, rel=0.1)
 
 
 @pytest.mark.parametrize("scheme", [pytest.param("efg", marks=pytest.mark.full),   # 90 s

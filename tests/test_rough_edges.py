@@ -2,6 +2,7 @@
 serial and parallel loops alike, the FEM reference below the Galerkin code, numba caches that
 follow the kernel sources."""
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -106,8 +107,13 @@ def test_fem_reference_imports_no_galerkin_code():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
+    # a leaf module: its only meshless import is meshless.errors (itself a leaf: the
+    # convergence report of its CG, issue 17), never a Galerkin or reference module
     src = (REPO / "meshless" / "timestepping.py").read_text()
-    assert "import meshless" not in src and "from meshless" not in src
+    imports = re.findall(r"^\s*(?:from|import) (meshless[\w.]*)", src, flags=re.M)
+    assert set(imports) <= {"meshless.errors"}, imports
+    errors = (REPO / "meshless" / "errors.py").read_text()
+    assert not re.findall(r"^\s*(?:from|import) meshless", errors, flags=re.M)
 
 
 DEP = '''

@@ -106,12 +106,13 @@ def test_engine_choice():
     sod = problems.get("sod", n=60)
     for s in ZY:
         assert Simulation(sod, s).fast is not None                  # every member: compiled
-    col = problems.get("hydrostatic", n=8)                          # compiled gravity
-    assert Simulation(col, "ssph").fast is not None
+    # compiled gravity (the cubic at 32: the defaults' quintic at 40 needs a wider column)
+    col = problems.get("hydrostatic", n=16)
+    assert Simulation(col, "ssph", kernel="cubic").fast is not None
     col.accel = lambda x, t: np.zeros_like(x)                        # a Python callable
-    assert Simulation(col, "ssph").fast is None
+    assert Simulation(col, "ssph", kernel="cubic").fast is None
     with pytest.raises(ValueError, match="external acceleration is a Python callable"):
-        Simulation(col, "ssph", engine="compiled")
+        Simulation(col, "ssph", kernel="cubic", engine="compiled")
     for s in ("mfm", "efg"):
         with pytest.raises(ValueError, match="has no compiled hooks"):
             Simulation(sod, s, engine="compiled")
