@@ -75,7 +75,7 @@ def test_noh_1d_every_scheme(scheme):
     if scheme == "efg":
         assert abs(E[-1] - E[0]) / E[0] < 1e-13
         # 0.074 before issue 19; 0.0660 with its subzonal pressures and limited edge viscosity
-        # (the wall-heating dip shallower). Spheral: SPH 0.054, CRKSPH 0.051
+        # (measured on main after the merge). Spheral: SPH 0.054, CRKSPH 0.051
         assert m["l1_rho"] == pytest.approx(0.0660, rel=0.1)
 
 
