@@ -834,7 +834,7 @@ class EFG(Scheme):
         bad = ~(u > 0) | ~(V > 0) | ~np.isfinite(u) | ~np.isfinite(V)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise Breakdown(f"efg: particle {i} has u={u[i]!r}, V={V[i]!r} at t={t!r} "
+            raise Breakdown(f"efg: particle {i} has u={float(u[i])!r}, V={float(V[i])!r} at t={float(t)!r} "
                             f"(x={x[i].tolist()}, v={v[i].tolist()}); the time step is too "
                             "large for this flow: lower cfl, or raise the viscosity", t=t,
                             particle=i, quantity="u" if not u[i] > 0 else "V",
