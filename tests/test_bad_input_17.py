@@ -195,7 +195,9 @@ def test_validate_problem_covers_rho_accel_eos(scheme, case):
 
 
 def test_a_valid_accel_and_rho_still_run():
-    r = hydro.run(blob(rho=1.0, accel=lambda x, t: np.tile([0.0, -1.0], (len(x), 1))),
+    # 256 particles: 64 random ones cannot hold the SPH family's default 40 neighbours
+    # (quintic, 2D; issue 20) in the periodic unit box (H would exceed half the box)
+    r = hydro.run(blob(n=256, rho=1.0, accel=lambda x, t: np.tile([0.0, -1.0], (len(x), 1))),
                   scheme="ssph", max_steps=2, t_end=0.1, progress=False)
     assert r.steps == 2 and np.mean(r.state.v[:, 1]) < -0.5 * r.t
 

@@ -53,9 +53,13 @@ class Spy(ZYScheme):
 def test_hooks_receive_a_read_only_context_not_the_engine():
     Spy.seen.clear()
     prob = problems.get("sod", n=60)
-    a = hydro.run(prob, scheme=Spy(), t_end=0.02, progress=False)
+    # ssph's settings passed to both runs: the defaults table gives ssph its own 1D entry
+    # (quintic, 6 neighbours, switch floor 0.1) by name, and "spy" the SPH family's (cubic, 8,
+    # floor 0.3), so at the defaults the two runs would differ (13 and 10 steps) by settings
+    settings = {k: v for k, v in hydro.defaults("ssph", 1).items() if k != "source"}
+    a = hydro.run(prob, scheme=Spy(), t_end=0.02, progress=False, **settings)
     assert Spy.seen and set(Spy.seen) == {Context}
     assert len(Spy.seen) == a.steps + 2          # setup, the first evaluation, one per step:
     assert "overrides evaluate()" in hydro.Simulation(prob, Spy()).scheme.compiled_hooks(None)
-    b = hydro.run(prob, scheme="ssph", t_end=0.02, progress=False)
+    b = hydro.run(prob, scheme="ssph", t_end=0.02, progress=False, **settings)
     assert a.steps == b.steps and np.array_equal(a.state.x, b.state.x)

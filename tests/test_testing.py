@@ -185,7 +185,10 @@ def test_pair_force_with_one_sign_flipped_fails_antisymmetry_and_conservation():
 
 def test_conserves_on_a_hydro_run_and_its_messages():
     from meshless.testing.suite import AV, flow_problem
-    prob = flow_problem(8)
+    # 10^2 particles (the conformance suite's "ci" flow): 8^2 = 64 cannot hold the SPH
+    # family's default 40 neighbours (quintic, 2D) in the periodic unit box (issue 20 defaults;
+    # the energy error moved from 4.6e-7 (cubic / 32, n = 8) to 1.1e-6, inside the same band)
+    prob = flow_problem(10)
     res = hydro.run(prob, scheme="ssph", dt=2e-3, t_end=0.04, av=AV, progress=False)
     d = testing.assert_conserves(res, momentum=1e-12, energy=1e-4, mass=0.0, initial=prob)
     assert d["momentum"] < 1e-14 and d["mass"] == 0.0 and 1e-8 < d["energy"] < 1e-4
@@ -335,8 +338,10 @@ def test_fmt():
 def test_plugin_fixtures_problem_and_converged(problem, converged):
     """The plugin's fixtures (active in this suite through the pytest11 entry point)."""
     o = converged("ssph", "soundwave", [32, 64, 128], "l1_v_rel", dim=1, t_end=0.25)
-    # the conformance suite's soundwave_1d row of ssph (tests/test_testing_conformance.py)
-    assert o.order == pytest.approx(0.9332, abs=0.01) and len(o.errors) == 3
+    # the conformance suite's soundwave_1d row of ssph (tests/test_testing_conformance.py):
+    # 1.590 at ssph's 1D defaults (quintic, 6 neighbours, Morris & Monaghan switch with floor
+    # 0.1; issue 20), was 0.9332 with the cubic at 8 and constant alpha = 1
+    assert o.order == pytest.approx(1.590, abs=0.01) and len(o.errors) == 3
     u = problem("uniform", dim=2, n=8)
     assert u.name == "uniform" and u.x.shape == (64, 2) and np.all(u.v[:, 0] == 0.0)
     f = problem("random-flow", n=8)

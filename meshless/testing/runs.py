@@ -144,7 +144,9 @@ def uniform_problem(dim, n=None, rho=1.0, u=1.0, velocity=0.0, gamma=5.0 / 3.0, 
 
     if dim not in (1, 2, 3):
         raise ValueError(f"dim={dim!r} must be 1, 2 or 3")
-    n = {1: 32, 2: 12, 3: 6}[dim] if n is None else int(n)
+    # 8 per side in 3D: 6^3 = 216 particles cannot hold the SPH family's default 113 neighbours
+    # of the quintic in the periodic unit box (H would exceed half the box)
+    n = {1: 32, 2: 12, 3: 8}[dim] if n is None else int(n)
     box = Box([0.0] * dim, [1.0] * dim, periodic=True)
     x = lattice(n if dim == 1 else (n,) * dim, box, kind=kind)
     N = x.shape[0]
@@ -169,7 +171,7 @@ def assert_uniform_state_stays_uniform(scheme, dim, n=None, velocity=0.3, steps=
     ----------
     scheme : name, Scheme class or instance
     dim : 1, 2 or 3
-    n : particles per side (default 32 / 12 / 6)
+    n : particles per side (default 32 / 12 / 8)
     velocity : the uniform velocity (a number: along x; a vector)
     steps : number of time steps (CFL)
     tol : bound on max_k,i |v_i - v0| / c0 and |u_i - u0| / u0 over the run's end state
@@ -274,7 +276,9 @@ def assert_restart_bitwise(problem, scheme, fraction=0.5, tmpdir=None, stop=None
     >>> from meshless import problems
     >>> wave = problems.get("soundwave", dim=1, n=32)
     >>> assert_restart_bitwise(wave, "ssph", t_end=0.1)
-    11
+    15
+
+    (15 CFL steps at ssph's 1D default, the quintic at 6 neighbours; 11 with the cubic at 8.)
     """
     diff, steps, k = restart_difference(problem, scheme, fraction, tmpdir, stop, **run_kw)
     if diff is not None:
