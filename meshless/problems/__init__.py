@@ -303,6 +303,9 @@ def get(name: str, dim: int | None = None, n: int | None = None, max_memory=None
         (``/proc/meminfo`` MemAvailable). A resolution whose particle arrays alone (counted by
         :func:`particle_count` before anything is allocated) would exceed it is refused with
         a ValueError naming the count, the estimate and the fix (:mod:`meshless.memory`).
+        A problem :mod:`meshless.problems.counts` has no count for (one a user added) is
+        checked when its module defines ``particle_count(dim, n, **params)``, else built
+        without the check.
     **params
         Problem parameters (states, velocity, boundary kind, ...), listed in each module's
         ``build`` docstring.
@@ -322,10 +325,15 @@ def get(name: str, dim: int | None = None, n: int | None = None, max_memory=None
     if dim is not None and (isinstance(dim, bool) or dim not in (1, 2, 3)):
         raise ValueError(f"dim={dim!r} must be 1, 2 or 3")
     from meshless import memory
-    count = particle_count(key, dim=dim, n=n, **params)
-    d = dim or memory.default_dim(key)
-    memory.check(memory.problem_bytes(count, d), count, f"problem {key!r} at n={n}",
-                 max_memory=max_memory, n=n, dim=d)
+    from meshless.problems.counts import NoCount
+    try:
+        count = particle_count(key, dim=dim, n=n, **params)
+    except NoCount:                     # a problem added without a count: built unchecked
+        count = None
+    if count is not None:
+        d = dim or memory.default_dim(key)
+        memory.check(memory.problem_bytes(count, d), count, f"problem {key!r} at n={n}",
+                     max_memory=max_memory, n=n, dim=d)
     mod = importlib.import_module(f"meshless.problems.{_MODULES[key]}")
     if dim is None:
         return mod.build(n=n, **params)

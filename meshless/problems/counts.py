@@ -19,7 +19,12 @@ import math
 
 import numpy as np
 
-__all__ = ["particle_count", "EXACT"]
+__all__ = ["particle_count", "EXACT", "NoCount"]
+
+
+class NoCount(ValueError):
+    """No count for a problem this module does not know (e.g. one a user added to
+    ``meshless/problems/``) whose module defines no ``particle_count(dim, n, **params)``."""
 
 
 def _axis(nn):
@@ -186,7 +191,15 @@ def _approx(name, dim, n, params):
         dim = 1 if dim is None else dim
         n = soundwave.N_DEFAULT[dim] if n is None else int(n)
         return n ** dim
-    raise ValueError(f"no particle count for problem {name!r}")
+    import importlib
+    from meshless.problems import _MODULES
+    own = getattr(importlib.import_module(f"meshless.problems.{_MODULES[name]}"),
+                  "particle_count", None)
+    if own is not None:                 # a problem module may count its own particles
+        kw = dict(params) if dim is None else {**params, "dim": dim}
+        return int(own(n=n, **kw))
+    raise NoCount(f"no particle count for problem {name!r}: give its module a "
+                  "particle_count(dim, n, **params) function")
 
 
 def particle_count(name, dim=None, n=None, **params) -> int:
