@@ -57,3 +57,18 @@ def test_problem_example_runs(tmp_path, monkeypatch):
     # the library defaults (quintic, 6 neighbours, switch); classic cubic / 8 / alpha = 1:
     # 3.1e-3 and 4.7e-3 (docs/usage.md)
     assert e["rho"] == pytest.approx(1.2e-3, rel=0.1) and e["p"] == pytest.approx(1.8e-3, rel=0.1)
+
+
+def test_a_new_problem_with_its_own_count_joins_the_memory_check(tmp_path, monkeypatch):
+    """docs/usage.md sec. 5: a module's particle_count(dim, n, **params) is used by the memory
+    pre-check of problems.get (without one the problem is built unchecked, as above)."""
+    import meshless.problems as problems
+    module, _ = _blocks("## 5. Worked example")
+    module += "\n\ndef particle_count(dim=1, n=None, **params):\n    return (64 if n is None else n) ** dim\n"
+    (tmp_path / "entropy_wave_counted.py").write_text(module)
+    monkeypatch.setattr(problems, "__path__", list(problems.__path__) + [str(tmp_path)])
+    monkeypatch.setitem(problems._MODULES, "entropy_wave_counted", "entropy_wave_counted")
+    assert problems.particle_count("entropy_wave_counted", dim=2, n=10) == 100
+    with pytest.raises(ValueError, match="1,000,000,000|1000000000|1e\\+09"):
+        problems.get("entropy_wave_counted", dim=3, n=1000, max_memory=1e6)
+    assert problems.get("entropy_wave_counted", n=16).x.shape == (16, 1)
