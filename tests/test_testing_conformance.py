@@ -6,25 +6,57 @@ round-off quantities as bounds, orders within 0.05, blips within 5% (the runs ar
 deterministic: fixed steps or CFL steps from fixed initial conditions, no round-off-seeded
 instability over these short times).
 
-What the table says (measured, CI sizes):
+What the table says (measured, CI sizes, at the library defaults of issue 20: the SPH family on
+the quintic at 40 neighbours with the Morris & Monaghan switch x Balsara in 2D, ssph / ssph-ac
+on the quintic at 6 in 1D, disph / ydisph / spsph on the cubic at 8 with the switch's floor
+0.3, ve classic in 1D; mfm's conserved-variable KDK; efg's issue-19 viscosity):
 
 * every scheme conserves momentum to round-off (<= 1e-16 relative) and the masses bitwise; mfm
   and efg as exactly as the SPH family;
 * the SPH family fails linear consistency: the pressure force on a lattice jittered by 0.1
-  spacings diverges as h -> 0 at a fixed neighbour number (order -0.86 .. -0.93). So does mfm
-  (-0.94: its effective faces do not sum to zero on an irregular set, although its gradient
+  spacings diverges as h -> 0 at a fixed neighbour number (order -0.90 .. -0.97). So does mfm
+  (-0.96: its effective faces do not sum to zero on an irregular set, although its gradient
   estimator is exact for linear fields); efg's error is bounded (6e-2) but does not converge
   (order 0.10);
-* sound-wave order: mfm 1.92 (1D), 1.86 (2D); the SPH family ~0.9-1.0 in 1D and 0.5-0.6 in 2D
-  (the constant alpha = 1 viscosity; stalling at a fixed neighbour number), efg 0.93 / 0.76;
-* contact blip (1D, contrast 4, n = 60, t = 0.25): ssph 0.49 and ve 0.77 fail the 0.2 bound,
+* sound-wave order: mfm 1.95 (1D), 1.90 (2D), efg 2.00 / 1.74; the SPH family 0.89-1.59 in
+  1D (ve, on the classic constant alpha = 1, the lowest) and 1.3-1.75 in 2D, except ve and
+  spsph, whose 2D order is 2.7 / 2.6 (the switch lets the viscosity decay: these fits pass
+  the 1.8 bound although neither scheme claims it);
+* contact blip (1D, contrast 4, n = 60, t = 0.25): ssph 0.50 and ve 0.77 fail the 0.2 bound,
   the others pass (efg 0 exactly: its nodes carry u and the pressure is uniform);
 * efg is not Galilean invariant in its default 2D frame (operators frozen for 10 steps):
-  the boosted run differs by 1.1e-2 (v relative), against 6e-15 with ``rebuild_every=0``;
-* energy: second order in dt (log2 ratio 1.9-2.1) for all but efg, which conserves total
-  energy to round-off (3.8e-15);
+  the boosted run differs by 1.2e-2 (v relative), against ~6e-15 with ``rebuild_every=0``;
+* energy: second order in dt (log2 ratio 2.04-2.09) for the SPH family; efg and mfm (its KDK
+  on conserved variables, issue 20) conserve total energy to round-off (efg 9.0e-15, mfm
+  4.5e-16), so their row shows the error, not an order (the suite's "exact" branch);
 * restart bitwise for all; the compiled step loop bitwise the Python step for the six (Z, y)
   schemes (n/a for mfm and efg); every bad input a ValueError naming the value.
+
+Re-pinned after the merge of issues 19, 20 and 21 (old -> new; the defaults and the schemes
+changed on purpose, the runs are deterministic):
+
+=========  ==============================================================================
+ssph       energy 2.044 -> 2.074, linear_consistency -0.8621 -> -0.8960, soundwave_1d
+           0.9332 -> 1.590, soundwave_2d 0.526 -> 1.524, contact 0.4924 -> 0.5020
+ssph-ac    energy 2.049 -> 2.079, linear_consistency -0.8621 -> -0.8960, soundwave_1d
+           0.9332 -> 1.590, soundwave_2d 0.5261 -> 1.524, contact 0.1779 -> 0.1252
+disph      energy 2.064 -> 2.037, linear_consistency -0.8821 -> -0.9413, soundwave_1d
+           0.9842 -> 1.430, soundwave_2d 0.6029 -> 1.748, contact 0.09234 -> 0.1017
+ydisph     energy 2.013 -> 2.074, linear_consistency -0.9287 -> -0.9697, soundwave_1d
+           0.9211 -> 1.066, soundwave_2d 0.5483 -> 1.295, contact 0.107 -> 0.1158
+ve         energy 2.057 -> 2.078, linear_consistency -0.8634 -> -0.9039, soundwave_1d
+           0.8924 (1D unchanged: classic), soundwave_2d 0.5862 -> 2.689 (now passes),
+           contact 0.7711 (unchanged)
+spsph      energy 2.073 -> 2.089, linear_consistency -0.9102 -> -0.9088, soundwave_1d
+           0.9528 -> 1.040, soundwave_2d 0.5902 -> 2.636 (now passes), contact 0.1195 ->
+           0.1142
+efg        galilean 0.01087 -> 0.01163, linear_consistency 0.1037 (unchanged), soundwave_1d
+           0.9277 -> 2.000 (now passes), soundwave_2d 0.7636 -> 1.741, contact 0;
+           energy error 3.8e-15 -> 9.0e-15 (bound 1e-14 -> 2e-14)
+mfm        energy order 1.911 -> exact (error 4.5e-16: checked as round-off, < 1e-14),
+           linear_consistency -0.9394 -> -0.9625, soundwave_1d 1.921 -> 1.949, soundwave_2d
+           1.861 -> 1.895, contact 0.1175 -> 0.1300
+=========  ==============================================================================
 """
 import numpy as np
 import pytest
@@ -35,22 +67,23 @@ from meshless.testing.suite import BAD_INPUTS, PROPERTIES
 
 #: measured at size "ci": property -> value (round-off rows: None, checked as bounds below)
 PINNED = {
-    "ssph": dict(energy=2.044, linear_consistency=-0.8621, soundwave_1d=0.9332,
-                 soundwave_2d=0.526, contact=0.4924),
-    "ssph-ac": dict(energy=2.049, linear_consistency=-0.8621, soundwave_1d=0.9332,
-                    soundwave_2d=0.5261, contact=0.1779),
-    "disph": dict(energy=2.064, linear_consistency=-0.8821, soundwave_1d=0.9842,
-                  soundwave_2d=0.6029, contact=0.09234),
-    "ydisph": dict(energy=2.013, linear_consistency=-0.9287, soundwave_1d=0.9211,
-                   soundwave_2d=0.5483, contact=0.107),
-    "ve": dict(energy=2.057, linear_consistency=-0.8634, soundwave_1d=0.8924,
-               soundwave_2d=0.5862, contact=0.7711),
-    "spsph": dict(energy=2.073, linear_consistency=-0.9102, soundwave_1d=0.9528,
-                  soundwave_2d=0.5902, contact=0.1195),
-    "efg": dict(galilean=0.01087, linear_consistency=0.1037, soundwave_1d=0.9277,
-                soundwave_2d=0.7636, contact=0.0),
-    "mfm": dict(energy=1.911, linear_consistency=-0.9394, soundwave_1d=1.921, soundwave_2d=1.861,
-                contact=0.1175),
+    "ssph": dict(energy=2.074, linear_consistency=-0.8960, soundwave_1d=1.590,
+                 soundwave_2d=1.524, contact=0.5020),
+    "ssph-ac": dict(energy=2.079, linear_consistency=-0.8960, soundwave_1d=1.590,
+                    soundwave_2d=1.524, contact=0.1252),
+    "disph": dict(energy=2.037, linear_consistency=-0.9413, soundwave_1d=1.430,
+                  soundwave_2d=1.748, contact=0.1017),
+    "ydisph": dict(energy=2.074, linear_consistency=-0.9697, soundwave_1d=1.066,
+                   soundwave_2d=1.295, contact=0.1158),
+    "ve": dict(energy=2.078, linear_consistency=-0.9039, soundwave_1d=0.8924,
+               soundwave_2d=2.689, contact=0.7711),
+    "spsph": dict(energy=2.089, linear_consistency=-0.9088, soundwave_1d=1.040,
+                  soundwave_2d=2.636, contact=0.1142),
+    "efg": dict(galilean=0.01163, linear_consistency=0.1037, soundwave_1d=2.000,
+                soundwave_2d=1.741, contact=0.0),
+    # energy: exact to round-off since mfm's own KDK on conserved variables (was order 1.911)
+    "mfm": dict(linear_consistency=-0.9625, soundwave_1d=1.949, soundwave_2d=1.895,
+                contact=0.1300),
 }
 #: the properties each scheme fails (every other one passes, or is n/a: engines)
 FAILS = {
@@ -58,11 +91,13 @@ FAILS = {
     "ssph-ac": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
     "disph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
     "ydisph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
-    "ve": {"linear_consistency", "soundwave_1d", "soundwave_2d", "contact"},
-    "spsph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
-    "efg": {"galilean", "linear_consistency", "soundwave_1d", "soundwave_2d"},
+    "ve": {"linear_consistency", "soundwave_1d", "contact"},
+    "spsph": {"linear_consistency", "soundwave_1d"},
+    "efg": {"galilean", "linear_consistency", "soundwave_2d"},
     "mfm": {"linear_consistency"},
 }
+#: schemes whose total energy is exact to round-off (the energy row shows the error): its bound
+EXACT_ENERGY = {"efg": 2e-14, "mfm": 1e-14}
 COMPILED = {"ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph"}
 ORDERS = ("energy", "linear_consistency", "soundwave_1d", "soundwave_2d")
 
@@ -83,8 +118,9 @@ def check_table(scheme):
         assert t["engines"].measured == 0.0
     if scheme != "efg":
         assert t["galilean"].measured < 1e-14
-    else:
-        assert t["energy"].measured < 1e-14          # exact to round-off, not an order
+    if scheme in EXACT_ENERGY:                       # exact to round-off, not an order
+        assert t["energy"].passed and t["energy"].measured < EXACT_ENERGY[scheme]
+        assert "exact to round-off" in t["energy"].detail
     for name, want in PINNED[scheme].items():
         got = t[name].measured
         if name in ORDERS or name == "galilean":
@@ -136,11 +172,14 @@ def test_table_api_and_failing_claim_message():
     assert t.failed == {"contact"} and "mass" in t.passed
     # a subclass that only changes class attributes runs in the compiled loop too
     assert t["engines"].passed is True and t["engines"].measured == 0.0
+    # ssph's blip at its 1D defaults (quintic, 6 neighbours, switch; issue 20): 0.5138 with the
+    # claiming subclass (the defaults table gives it the SPH family's cubic at 8 by name; the
+    # pinned ssph row is 0.5020), was 0.4924 on the cubic at 8 with constant alpha = 1
     with pytest.raises(AssertionError, match=r"fails 1 claimed property:\n contact: measured "
-                                             r"0\.49\d\d, bound <= 0\.2"):
+                                             r"0\.51\d\d, bound <= 0\.2"):
         t.assert_claims()
     md = t.markdown()
-    assert "| contact | yes | **no** | 0.49" in md and "| engines | yes | yes | 0 |" in md
+    assert "| contact | yes | **no** | 0.51" in md and "| engines | yes | yes | 0 |" in md
     rows = t.as_dicts()
     assert rows[1]["property"] == "contact" and rows[1]["passed"] is False
     with pytest.raises(ValueError, match="unknown property"):

@@ -30,12 +30,13 @@ def test_reduced_study_tables(tmp_path, monkeypatch):
     md = (d / "conformance.md").read_text()
     assert md.splitlines()[0] == "| scheme | momentum | mass | contact | engines |"
     ssph = next(ln for ln in md.splitlines() if ln.startswith("| ssph |"))
-    # ssph claims momentum and mass (yes*), does not claim the contact and fails it (no 0.49)
+    # ssph claims momentum and mass (yes*), does not claim the contact and fails it (no 0.502;
+    # 0.49 before the issue-20 defaults: tests/test_testing_conformance.py has the pinned rows)
     cells = [c.strip() for c in ssph.strip("|").split("|")]
     assert cells[1].startswith("yes* ") and cells[2] == "yes* 0"
-    assert cells[3].startswith("no 0.49") and cells[4] == "yes* 0"
+    assert cells[3].startswith("no 0.50") and cells[4] == "yes* 0"
     disph = next(ln for ln in md.splitlines() if ln.startswith("| disph |"))
-    assert "yes* 0.09" in disph
+    assert "yes* 0.1017" in disph          # disph's blip (0.09234 before the issue-20 defaults)
     with open(d / "conformance_long.csv") as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == ["scheme", "property", "claimed", "passed", "measured", "bound",

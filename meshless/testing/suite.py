@@ -16,7 +16,9 @@ momentum               max_k |P_k - P_0| / sum_i m_i |v_i| over 20 fixed steps o
 mass                   max_i |m_i(end) - m_i(0)| / max m on that run; bound 0 (bitwise)
 energy                 order of the total-energy error of that run when dt halves
                        (log2 of the ratio); bound [1.6, 2.4] (KDK leapfrog, second order), or
-                       both errors below 1e-12 (an integrator that conserves energy exactly)
+                       both errors below 1e-12 (an integrator that conserves energy exactly:
+                       efg, and mfm's KDK on conserved variables; the row then shows the
+                       larger error, not an order)
 energy_identity        |sum_i m_i (v_i . a_i + du_i/dt)| / sum_i m_i (|v_i . a_i| + |du_i/dt|)
                        at the initial state (the semi-discrete energy identity); bound 1e-12
 uniform                max |v - v0| / c0, |u - u0| / u0 of a uniform moving state on a 1D and a
@@ -456,8 +458,9 @@ def _properties():
         Property("momentum", "total momentum to round-off (random 2D flow, AV on)", "<= 1e-12",
                  _momentum),
         Property("mass", "particle masses unchanged", "0 (bitwise)", _mass),
-        Property("energy", "energy error second order in dt (log2 of the ratio at dt, dt/2)",
-                 "[1.6, 2.4]", _energy),
+        Property("energy", "energy error second order in dt (log2 of the ratio at dt, dt/2), "
+                 "or exact to round-off (the row then shows the error)",
+                 "[1.6, 2.4], or <= 1e-12 at dt and dt/2", _energy),
         Property("energy_identity", "semi-discrete energy identity sum m (v.a + du) = 0",
                  "<= 1e-12", _energy_identity),
         Property("uniform", "a uniform moving state on a 1D and a 2D lattice stays uniform",
