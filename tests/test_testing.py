@@ -347,3 +347,14 @@ def test_plugin_fixtures_problem_and_converged(problem, converged):
     f = problem("random-flow", n=8)
     assert f.x.shape == (64, 2) and f.name == "random-flow"
     assert problem("sod", n=50).name == "sod"
+
+
+def test_a_user_scheme_keeps_its_declared_kernel_and_neighbours():
+    """MyScheme declares the Wendland C2 at 5 / 40 / 100 neighbours: the defaults table (issue
+    20) gives the SPH family's kernel only to schemes that declare none (it gave MyScheme the
+    cubic at 8 with the switch after the merge: the page's sound-wave order 0.99 became 1.14)."""
+    assert hydro.defaults(MyScheme, 2) == {"kernel": "wendland_c2", "neighbours": 40.0, "av": {},
+                                           "source": "own"}
+    sim = hydro.Simulation(problems.get("soundwave", dim=1, n=32), MyScheme())
+    assert sim.kernel_name == "wendland_c2" and sim.n_ngb == 5.0 and sim.av == hydro.Viscosity()
+    assert hydro.defaults(SSPH, 2)["kernel"] == "quintic"      # declares none: the family's

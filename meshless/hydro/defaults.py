@@ -22,8 +22,11 @@ of ``kernel``, ``neighbours`` and ``av`` the caller leaves at None:
   8 neighbours with constant alpha = 1 (its implicit volume K V = 1 at the quintic's H = 3 dx
   breaks down on Toro 3 with the switch);
 * every other scheme (mfm: a Riemann solver, no viscosity; efg: its own support and edge
-  viscosity) keeps its own ``default_kernel`` / ``default_neighbours`` and the constant
-  viscosity of :class:`~meshless.hydro.viscosity.Viscosity` (efg's limiter is its own).
+  viscosity), and an SPH-family scheme that declares its own ``default_kernel`` or
+  ``default_neighbours`` (a user's variant: the scheme protocol's promise that these
+  override the engine's defaults), keeps its own ``default_kernel`` / ``default_neighbours``
+  and the constant viscosity of :class:`~meshless.hydro.viscosity.Viscosity` (efg's limiter
+  is its own).
 
 A kernel named by the caller without a neighbour number gets the neighbour number that goes
 with that kernel: the table's when it is the table's kernel, else the scheme's own or the
@@ -103,7 +106,11 @@ def defaults(scheme, dim) -> dict:
     own = PER_SCHEME.get(name, {}).get(dim)
     if own is not None:
         return {**_copy(own), "source": "scheme"}
-    if getattr(cls, "uses_viscosity", True) and getattr(cls, "adaptive_h", True):
+    # a scheme that declares its own kernel or neighbours (a user's SPH variant, e.g.
+    # tests/examples/my_scheme.py on the Wendland C2) keeps them: the "own" branch below
+    declares = (getattr(cls, "default_kernel", None) is not None
+                or getattr(cls, "default_neighbours", None) is not None)
+    if getattr(cls, "uses_viscosity", True) and getattr(cls, "adaptive_h", True) and not declares:
         return {**_copy(SPH_FAMILY[dim]), "source": "sph-family"}
     kernel = getattr(cls, "default_kernel", None) or "cubic"
     nn = (getattr(cls, "default_neighbours", None) or ENGINE_NEIGHBOURS)[dim]
