@@ -23,7 +23,10 @@ def cost_run(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     mp.setattr(mod, "SIZES_QUICK", (256,))
     mp.setattr(mod, "SOD_QUICK", (50, 100))
-    mp.setattr(mod, "SQUARE_QUICK", (8,))
+    # n = 12 (252 particles), not 8: since issue 20 ssph defaults to the quintic at 40
+    # neighbours, and the 112 particles of n = 8 need H larger than half the periodic box
+    # (the case errored); at n = 12 ssph's shape error is 0.31 (> 0.05), efg stays exact
+    mp.setattr(mod, "SQUARE_QUICK", (12,))
     mp.setattr(mod, "schemes", lambda: ("ssph", "efg"))
     out = tmp_path_factory.mktemp("cost")
     try:
