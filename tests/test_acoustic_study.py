@@ -78,10 +78,14 @@ def test_1d_background_subtraction_n200():
     assert R0 == pytest.approx(1 / 3, abs=1e-12) and T0 == pytest.approx(4 / 3, abs=1e-12)
     assert s["R_raw"] < 0                       # against p0: the contact's own waves
     assert abs(s["R"] / R0 - 1) < 0.3           # background subtracted
-    assert s["R"] == pytest.approx(0.2501, rel=0.1)
-    assert s["T"] == pytest.approx(1.2033, rel=0.1)
-    assert m["R"] == pytest.approx(0.2920, rel=0.1)
-    assert m["T"] == pytest.approx(1.2889, rel=0.1)
+    # re-pinned after the merge of issue 20: ssph R 0.2501 -> 0.2979, T 1.2033 -> 1.2985 (the
+    # SPH defaults: the quintic at 6 neighbours in 1D, was the cubic; "inviscid" keeps the
+    # defaults without viscosity); mfm R 0.2920 -> 0.3155, T 1.2889 -> 1.2778 (issue 20's mfm:
+    # one exact Riemann star, the GIZMO limiter, its own KDK on conserved variables)
+    assert s["R"] == pytest.approx(0.2979, rel=0.1)
+    assert s["T"] == pytest.approx(1.2985, rel=0.1)
+    assert m["R"] == pytest.approx(0.3155, rel=0.1)
+    assert m["T"] == pytest.approx(1.2778, rel=0.1)
     assert m["l2_dp"] < s["l2_dp"]
 
 
@@ -96,8 +100,11 @@ def test_1d_best_scheme_within_2_percent_n400():
     assert m["T"] == pytest.approx(1.3316, rel=0.01)
 
 
-#: measured l2_dp at n = 64 against the reference on 64 cells per unit length
-MEASURED_2D = {"ssph": 0.01172, "disph": 0.01163, "mfm": 0.02583}
+#: measured l2_dp at n = 64 against the reference on 64 cells per unit length; re-pinned after
+#: the merge of issue 20 (was ssph 0.01172, disph 0.01163, mfm 0.02583): the SPH family's
+#: defaults in 2D (quintic, 40 neighbours, was the cubic) and the reworked mfm (exact Riemann
+#: star, GIZMO limiter, conserved-variable KDK, 16 neighbours in 2D); the order is unchanged
+MEASURED_2D = {"ssph": 0.009432, "disph": 0.01434, "mfm": 0.01956}
 
 
 def test_2d_ranking_table():
