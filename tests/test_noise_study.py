@@ -107,11 +107,15 @@ def test_disc_break_up_ssph_mfm():
     assert r["orbits"][k] == pytest.approx(0.5, abs=1e-9)
     assert r["dispersion"][k] == pytest.approx(0.01271, rel=0.1)
     assert r["e0_mean"][k] == pytest.approx(0.2944, rel=0.1)
-    m = check_disc("mfm")
     # issue 20: mfm runs the 2 orbits (conserved variables and the cold-flow entropy floor,
     # docs/methods/mfm.md); it breaks up by the Sigma criterion, while its ring velocity error
     # stays below the 0.01 threshold past every SPH variant's break-up (a bound, not one
-    # run's crossing time: the break-up is round-off sensitive)
+    # run's crossing time: the break-up is round-off sensitive). The run is asked for 2 orbits
+    # (disc() runs 1 by default: the merged test asked 1 and asserted 2; measured: l1_v_ring
+    # at most 0.0018 to 1 orbit, 0.036 at 2; break-up 0.267 orbits, the same in both runs)
+    m = disc("mfm", orbits=2.0)
+    print(f"disc mfm (2 orbits): status {m['status']}, break-up {m['t_break_orbits']} orbits")
+    assert m["t_break_orbits"] == pytest.approx(MEASURED_BREAK["mfm"], rel=0.1)
     assert m["status"] == "ok" and m["orbits"][-1] == pytest.approx(2.0)
     k = min(range(len(m["orbits"])), key=lambda i: abs(m["orbits"][i] - 1.0))
     assert max(m["l1_v_ring"][:k + 1]) < 0.01 < max(m["l1_v_ring"])
