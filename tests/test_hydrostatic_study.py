@@ -187,16 +187,19 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
     a = (out / "air_water.md").read_text().splitlines()
     assert a[0] == "| scheme | settings | v_rms/c_s ratio 10 | status |"
     assert [ln.split(" | ")[0][2:] for ln in a[2:]] == ["disph", "mfm", "efg"]   # one per row
-    assert a[4].endswith("| ratio 10: unsupported: ValueError: efg needs a box periodic on "
-                         "every axis (walls and open boundaries... |")
+    # efg runs air on water since issue 19 (walls of fixed ghost rows); it refused it before
+    # ("efg needs a box periodic on every axis"), so its refusal is now the free surface's row
+    assert a[4].startswith("| efg | default | ") and a[4].endswith(" | ok |")
     f = (out / "free_surface.md").read_text().splitlines()
     assert "| mfm | default | stiffened | 32 |" in f[3] and "supports the ideal gas only" in f[3]
+    assert f[4].startswith("| efg | default | stiffened | 32 |") and "unsupported" in f[4]
+    assert "is not a wall of fixed ghost particles (a free surface" in f[4]
     head = json.loads((out / "headline.json").read_text())
     assert set(head) == {"air_water_vrms"}
     e = head["air_water_vrms"]
     assert e["better"] == "lower" and e["table"] == "air_water.md"
     assert set(e["values"]) == {"disph", "mfm", "efg"}
-    assert e["values"]["efg"] is None and e["values"]["disph"] > 0
+    assert e["values"]["efg"] > 0 and e["values"]["disph"] > 0
     for name in ("air_water_vrms.png", "air_water_maps.png", "free_surface.png",
                  "air_water_all.md", "cost.md"):
         assert (out / name).is_file()

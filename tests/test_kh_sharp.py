@@ -151,3 +151,23 @@ def test_rate_and_gap_every_scheme_contrast_10(scheme):
     rate, gap = _case(scheme, 24, 10.0)
     assert rate == pytest.approx(C10_24[scheme][0], abs=RATE_TOL)
     assert gap == pytest.approx(C10_24[scheme][1], abs=GAP_TOL)
+
+
+#: measured at contrast 10, n = 32 (the quick mode's largest size at contrast 10: the README
+#: headline's "sharp KH growth" column, tests/test_readme_headline.py), default settings, after
+#: the merge of issue 20 (its defaults and its reworked mfm) and issue 19 (efg): rate / sigma and
+#: the gap at t = 0.25 (NUMBA_NUM_THREADS=1, 2026-12-20). efg runs to the end of the window here
+#: (at n = 24 it broke down at t = 0.64); mfm 0.381 (at n = 24, before its rework, 0.308)
+C10_32 = {"ssph": 0.594, "ssph-ac": 0.881, "disph": 0.861, "ydisph": 0.904, "ve": 0.980,
+          "spsph": 0.976, "mfm": 0.381, "efg": 0.404}
+C10_32_GAP = {"ssph": 0.0648, "ssph-ac": 0.1132, "disph": -0.0440, "ydisph": -0.0331,
+              "ve": -0.0930, "spsph": -0.0473, "mfm": 0.0574, "efg": 0.1041}
+
+
+@pytest.mark.full
+@pytest.mark.parametrize("scheme", sorted(C10_32))
+def test_rate_and_gap_every_scheme_contrast_10_n32(scheme):
+    """The headline's numbers (30 s to 5 min a scheme: by hand, ``pytest -m full``)."""
+    rate, gap = _case(scheme, 32, 10.0)
+    assert rate == pytest.approx(C10_32[scheme], abs=RATE_TOL)
+    assert gap == pytest.approx(C10_32_GAP[scheme], abs=GAP_TOL)

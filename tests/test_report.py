@@ -236,7 +236,11 @@ def test_study_headlines_pick_the_contract_values():
     shocks = study.load_study("shocks")
     strong = []
     for s in shocks.SCHEMES:
-        nbs = (4, 5, 8, 10) if s not in ("efg",) else (None,)
+        # the study's list: the table's neighbour numbers plus each scheme's own default
+        # (studies/shocks.py cases; issue 20 made ssph's 1D default 6, not among (4, 5, 8, 10):
+        # this list had no row at 6, so ssph's headline was None)
+        nbs = tuple(sorted({4, 5, 8, 10, int(shocks.default_neighbours_1d(s))})) \
+            if s not in ("efg",) else (None,)
         alphas = (0.5, 0.3) if s == "ydisph" else (None,)
         for a in alphas:
             for nb in nbs:
@@ -247,7 +251,8 @@ def test_study_headlines_pick_the_contract_values():
     for s in shocks.SCHEMES:
         want = shocks.default_neighbours_1d(s)
         assert vals[s] == pytest.approx(1000 * (0.5 if s == "ydisph" else 1) + want), s
-    assert shocks.default_neighbours_1d("ssph") == 8.0
+    # issue 20: the SPH family's 1D default is the quintic at 6 neighbours (was the cubic at 8)
+    assert shocks.default_neighbours_1d("ssph") == 6.0
 
     contact = study.load_study("contact")
     blips = [({"scheme": s, "contrast": c}, {"blip": 0.1 * k + c}) for k, s in
