@@ -293,5 +293,6 @@ def report_section(out) -> str:
                             f"{T_GAP:g} and at the end, with each case's status."),
         ("figure", "growth.png", "Mode amplitude against time, with the vortex-sheet rate."),
         ("figure", "maps.png", "Density maps at the end of the finest runs."),
-        ("figure", "gap.png", "The particle gap at the contact against time."),
+        ("figure", "gap.png", f"The particles within 0.1 of an interface at t = {T_GAP:g}, "
+                              "coloured by density: the gap at the contact."),
         ("table", "cost", None)])

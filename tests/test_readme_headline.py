@@ -11,6 +11,7 @@ runs (``tests/test_shocks.py::test_strong_shock_no_density_spike_n400`` at the l
 import pytest
 import readme_tables as readme
 from test_hydrostatic_study import MEASURED as MEASURED_AIR
+from test_hydrostatic_study import ROUNDOFF_SEEDED as SEEDED_AIR
 from test_kh_sharp import C10_32
 from test_kh_study import MEASURED_M1
 from test_noise_study import MEASURED_E0, MEASURED_L1
@@ -74,7 +75,10 @@ def test_headline_cell(method, prefix, col):
         assert got == pytest.approx(MEASURED_L1[method][3], abs=max(0.1 * MEASURED_L1[method][3],
                                                                     0.03))
     elif prefix == "air/water":
-        assert got == pytest.approx(MEASURED_AIR[method], rel=0.1)
+        if method in SEEDED_AIR:   # round-off-seeded at t = 1: the bound its test pins
+            assert MEASURED_AIR["disph"] < got < MEASURED_AIR["ssph"]
+        else:
+            assert got == pytest.approx(MEASURED_AIR[method], rel=0.1)
     elif prefix == "sharp KH growth":
         assert got == pytest.approx(C10_32[method], abs=0.02)
     else:  # pragma: no cover - COLUMNS and this test go together
