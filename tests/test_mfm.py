@@ -440,11 +440,11 @@ def test_kh_64_against_the_grid():
     """McNally KH, 64^2, t = 1.5: M / M_grid (pyro 192^2) >= 0.7 (measured 0.795; issue 7: 0.47;
     pyro itself at 64^2: 0.858). M(1.5) is past the linear phase but before the vortices merge;
     the ratio is a smooth function of the run (not seeded by round-off: the mode is imposed)."""
-    from meshless.reference import grid
+    from meshless.problems import kh
     prob = problems.get("kh", n=64)
     res = hydro.run(prob, scheme="mfm", progress=False, t_end=1.5)
     M = prob.metrics["mode"](prob, res.state, 1.5)["M"]
-    ref = grid.kh_reference(192, compute=False)
+    ref = kh.grid_reference(192, compute=False)
     ratio = M / float(np.interp(1.5, ref["t"], ref["M"]))
     print(f"KH 64^2 mfm: M(1.5) {M:.5f}, {ratio:.3f} x grid")
     assert ratio >= 0.7
