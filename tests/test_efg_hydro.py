@@ -442,7 +442,8 @@ def test_sod_1d_order_200_to_1600():
     order = convergence_order(1.0 / ns, l1)
     print("Sod 1D L1(rho):", dict(zip(ns.tolist(), l1.tolist())), f"order {order:.3f}")
     assert order >= 0.9
-    assert l1[2] == pytest.approx(1.47e-3, rel=0.1)
+    # 1.47e-3 (order 0.95) before issue 19; its limited edge viscosity: 1.22e-3 (order 0.99)
+    assert l1[2] == pytest.approx(1.22e-3, rel=0.1)
     # the README's efg row of the Sod table is the shocks study's quick run of these sizes
     import readme_tables as readme
     readme.check(l1[2], "Sod order", "efg", "Sod L1(rho), n = 800")

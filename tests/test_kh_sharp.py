@@ -81,10 +81,13 @@ def _case(scheme, n, contrast):
 #: and the gap at t = 0.25
 C2_32 = {"ssph": (0.831, 0.0054), "ssph-ac": (0.853, 0.0142), "disph": (0.934, -0.0018),
          "ydisph": (0.925, 0.0007), "ve": (0.908, -0.0059), "spsph": (0.926, 0.0013),
-         "mfm": (0.452, 0.0174), "efg": (0.414, 0.0498)}
+         "mfm": (0.642, 0.0142), "efg": (0.475, 0.0224)}
+#: (mfm and efg re-measured after the merges of issue 20's mfm rework and issue 19's efg
+#: terms, NUMBA_NUM_THREADS=1: mfm 0.452 -> 0.642, gap 0.0174 -> 0.0142; efg 0.414 -> 0.475,
+#: gap 0.0498 -> 0.0224)
 #: the same at n = 48 (the finer quick size)
 C2_48 = {"ssph": 0.850, "ssph-ac": 0.879, "disph": 0.918, "ydisph": 0.913, "ve": 0.904,
-         "spsph": 0.912, "mfm": 0.549, "efg": 0.525}
+         "spsph": 0.912, "mfm": 0.751, "efg": 0.525}     # mfm: 0.549 before its rework
 #: the rate is deterministic (linear phase, eigenmode seed; checked: starts moved by one ulp per
 #: coordinate give ssph 0.54839 and disph 0.98771 at contrast 10, n = 24, the unperturbed
 #: values to 4 digits, and the same gaps): pinned to 0.02; the gap to 0.003
@@ -119,10 +122,9 @@ def test_disph_family_within_20_percent_at_contrast_2(scheme):
 
 @pytest.mark.slow
 def test_mfm_growth_at_contrast_2_measured():
-    """mfm: the issue asks for 20% of sigma; measured 0.452 at n = 32 and 0.549 at n = 48 (rising
-    with resolution; the limiter is not the cause: 0.51 without it at n = 32; 40 neighbours:
-    0.33). Pinned as measured, not at the issue's floor (docs/kh-sharp.md; issue 20 Deliver 1
-    is reworking mfm)."""
+    """mfm: the issue asks for 20% of sigma; measured 0.642 at n = 32 and 0.751 at n = 48 after
+    its rework (issue 20 Deliver 1; before it 0.452 and 0.549), rising with resolution. Pinned as
+    measured, not at the issue's floor (docs/kh-sharp.md)."""
     rate, _ = _case("mfm", 48, 2.0)
     assert rate == pytest.approx(C2_48["mfm"], abs=RATE_TOL)
     assert rate < 0.8
@@ -132,7 +134,7 @@ def test_mfm_growth_at_contrast_2_measured():
 #: rate / sigma and the gap at t = 0.25 (efg breaks down at t = 0.64: negative u)
 C10_24 = {"ssph": (0.548, 0.0682), "ssph-ac": (0.785, 0.0733), "disph": (0.988, -0.0402),
           "ydisph": (0.979, -0.0301), "ve": (0.922, -0.0990), "spsph": (1.052, -0.0532),
-          "mfm": (0.308, 0.0831)}
+          "mfm": (0.317, 0.0528)}     # mfm after its rework (before: 0.308, gap 0.0831)
 
 
 def test_ssph_suppression_and_gap_at_contrast_10():

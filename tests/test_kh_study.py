@@ -42,7 +42,8 @@ def grid_M(t):
 
 #: measured M(t = 1) at 48^2, flow settings (the quick study's kh_M table), and the status
 MEASURED_M1 = {"ssph": 0.03935, "ssph-ac": 0.03745, "disph": 0.05332, "ydisph": 0.05231,
-               "ve": 0.0511, "spsph": 0.05266, "mfm": 0.04532, "efg": 0.01079}
+               "ve": 0.0511, "spsph": 0.05266, "mfm": 0.04532, "efg": 0.02251}
+# efg 0.01079 -> 0.02251 (0.48 x grid) with issue 19's subzonal pressures and limited viscosity
 
 
 def test_grid_reference_value():

@@ -190,15 +190,29 @@ def test_soundwave_sph_first_order_in_1d(scheme):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme,lo,hi", [("mfm", 1.8, 2.2), ("ssph", 0.0, 0.8),
-                                          ("disph", 0.0, 0.8)])
-def test_soundwave_orders_2d_slow(scheme, lo, hi):
-    """2D at 16, 32, 64 per side: mfm measured 1.85; ssph 0.45 and disph 0.45 (stalling)."""
+def test_soundwave_order_2d_slow_mfm():
+    """2D at 16, 32, 64 per side: mfm measured 1.85."""
     sizes = (16, 32, 64)
-    e = wave_errors(scheme, 2, sizes)
+    e = wave_errors("mfm", 2, sizes)
     q = order(sizes, e)
-    print(f"{scheme} 2D sound wave L1(v)/A {e}, order {q:.2f}")
-    assert lo <= q <= hi
+    print(f"mfm 2D sound wave L1(v)/A {e}, order {q:.2f}")
+    assert 1.8 <= q <= 2.2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["ssph", "disph"])
+def test_soundwave_orders_2d_slow_sph(scheme):
+    """2D at 16, 32, 64 per side. At the classic settings (cubic, 32 neighbours, constant
+    alpha = 1) the SPH family stalls: measured 0.45 (ssph) and 0.45 (disph), pinned <= 0.8. At
+    the library defaults of issue 20 (quintic at 40, mm97 switch x Balsara) the viscosity is
+    switched down in the wave: measured 1.41 (ssph) and 1.70 (disph), still below mfm's 1.85."""
+    sizes = (16, 32, 64)
+    q = order(sizes, wave_errors(scheme, 2, sizes, kernel="cubic", av={}))
+    print(f"{scheme} 2D sound wave order {q:.2f} (classic)")
+    assert 0.0 <= q <= 0.8
+    qd = order(sizes, wave_errors(scheme, 2, sizes))
+    print(f"{scheme} 2D sound wave order {qd:.2f} (defaults)")
+    assert qd == pytest.approx({"ssph": 1.41, "disph": 1.70}[scheme], abs=0.1)
 
 
 @pytest.mark.slow

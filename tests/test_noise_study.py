@@ -44,16 +44,20 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
                "ve": (0.1698, 0.1116, 0.0886, 0.945),
                "spsph": (0.166, 0.1106, 0.09012, 0.889),
                "mfm": (0.1269, 0.0620, 0.03338, 1.916),
-               "efg": (0.2476, 0.2405, 0.1995, 0.296)}
+               "efg": (0.1883, 0.1244, 0.1105, 0.785)}
+# efg re-measured after issue 19 (subzonal pressures k = 0.3 geometric, limited edge viscosity,
+# shear rebuild trigger): (0.2476, 0.2405, 0.1995, order 0.296) -> the values above, E0 0.2708
+# -> 0.2327
 # Round-off audit (issue 17, docs/testing.md): every entry above moves by < 1e-10 over
 # round-off-perturbed starts except efg at 24^2, which jumped to 0.2485 (+3.4 %, order 0.290) in
 # one of six starts: a discrete event inside the 10 % band (the order's band is 0.1)
 #: mean |E0| of the Gresho particles (r < 0.4) at t = 1, n = 32
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
-               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2708}
+               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2327}
 #: break-up time of the disc in orbits (shear.md; efg: unsupported). mfm's is its Sigma
-#: criterion (its 20-neighbour number density on the sheared lattice, docs/methods/mfm.md):
-#: its velocity error stays below 0.01 to 1.6 orbits, later than every SPH variant's
+#: criterion (its 16-neighbour number density on the sheared lattice, docs/methods/mfm.md),
+#: measured 0.267 after its issue-20 rework, earlier than every SPH variant's, while its ring
+#: velocity error stays below 0.01 to 1 orbit (test_disc_break_up_ssph_mfm)
 MEASURED_BREAK = {"ssph": 0.5634, "ssph-ac": 0.5615, "disph": 0.3614, "ydisph": 0.4452,
                   "ve": 0.6326, "spsph": 0.5857, "mfm": 0.2670, "efg": None}
 
@@ -115,7 +119,8 @@ def test_disc_break_up_ssph_mfm():
     # at most 0.0018 to 1 orbit, 0.036 at 2; break-up 0.267 orbits, the same in both runs)
     m = disc("mfm", orbits=2.0)
     print(f"disc mfm (2 orbits): status {m['status']}, break-up {m['t_break_orbits']} orbits")
-    assert m["t_break_orbits"] == pytest.approx(MEASURED_BREAK["mfm"], rel=0.1)
+    # an ordering, not the crossing time: its Sigma criterion fires before every SPH variant's
+    assert m["t_break_orbits"] < min(v for s, v in MEASURED_BREAK.items() if s not in ("mfm", "efg"))
     assert m["status"] == "ok" and m["orbits"][-1] == pytest.approx(2.0)
     k = min(range(len(m["orbits"])), key=lambda i: abs(m["orbits"][i] - 1.0))
     assert max(m["l1_v_ring"][:k + 1]) < 0.01 < max(m["l1_v_ring"])

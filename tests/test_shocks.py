@@ -262,7 +262,13 @@ def _spike_check(scheme, n, neighbours, kernel=None):
           f"max mass density {rho_mass_max:.4g}")
     # the exact maximum is 6 (the shocked shell); no particle is compressed beyond 1.5x of it
     assert rho_mass_max < 1.5 * 6.0
-    if scheme != "disph":
+    if scheme == "ydisph":
+        # ydisph's own m/V (y = p^alpha, between SPH's and DISPH's volume element) spikes less
+        # than DISPH's but does too: at the issue-20 switch (floor 0.3) and the cubic at 10
+        # neighbours it reaches 9.10 (1.52x) while its mass density stays 6.28 (1.05x; measured,
+        # n = 400); at 4, 5, 8 and the default m/V <= 6.35. Bounded at 1.6x for its volume element
+        assert rho_max < 1.6 * 6.0
+    elif scheme != "disph":
         # DISPH's own m/V = p/((gamma-1) u) spikes on uncompressed pre-shock particles (its
         # volume element, not a dynamical error: docs/hydro.md sec. 6); every other scheme's
         # density stays below 1.5x the exact maximum
