@@ -1,20 +1,21 @@
-"""Cost per particle-step of the schemes outside the (Z, y) family over ssph's, side by side.
+"""Cost per particle-step of every scheme over ssph's, side by side (issue 18).
 
     python benchmarks/bench_schemes.py [--n 100000] [--steps 3] [--repeats 3]
 
 2D, a periodic perturbed square lattice (spacing noise 0.1) with a smooth Mach ~0.1 velocity
-field plus noise, u = 1.5, CFL time steps, the engine's defaults for every scheme. Two
-comparisons: each scheme at its own default neighbour number (``Scheme.default_neighbours``,
-else the engine's), and every scheme at ssph's neighbour number. Each configuration is built
+field plus noise, u = 1.5, CFL time steps, every scheme at its own defaults
+(``hydro.defaults(scheme, 2)``: kernel, neighbours, viscosity). Each configuration is built
 and warmed up once (numba compilation and the first pair-list build excluded); then, in each
-of ``--repeats`` rounds, every configuration runs ``--steps`` full steps in turn (H solve,
-pair-list rebuilds when due, evaluation, kick-drift-kick), so a ratio compares timings taken
-minutes apart at most on the same (shared) machine. Printed: the cost per particle-step of
-every configuration (median over rounds), and its ratio to ssph's in the same round, median
-and spread (min..max). Floors: mfm <= 4x ssph (issue 7).
+of ``--repeats`` rounds, every configuration runs ``--steps`` full steps in turn through
+``Simulation.advance_to`` (the engine's own path: the compiled driver for the (Z, y) family,
+the Python step for mfm and efg; H solve, pair-list rebuilds when due, evaluation,
+kick-drift-kick), so a ratio compares timings taken minutes apart at most on the same (shared)
+machine. Printed: the cost per particle-step of every configuration (median over rounds), and
+its ratio to ssph's in the same round, median and spread (min..max). Floors (issue 18, each
+scheme at its own default): ydisph <= 1.5x ssph, ve <= 1.3x, spsph <= 1.2x, mfm <= 2.0x,
+efg <= 5x.
 
-New schemes join the table by name as soon as they are registered (the loop runs over
-``mfm``, ``spsph``, ``efg`` when present in ``SCHEMES``).
+Every registered scheme of :data:`CANDIDATES` joins the table.
 """
 from __future__ import annotations
 
@@ -26,11 +27,11 @@ import numba
 import numpy as np
 
 from meshless.geometry import Box
-from meshless.hydro import DEFAULT_NEIGHBOURS, SCHEMES, Simulation
+from meshless.hydro import SCHEMES, Simulation, defaults
 
-#: cost ratio floors over ssph (issue 7)
-FLOORS = {"mfm": 4.0, "spsph": 1.3}
-CANDIDATES = ("mfm", "spsph", "efg")
+#: cost ratio floors over ssph at each scheme's own default (issue 18)
+FLOORS = {"ydisph": 1.5, "ve": 1.3, "spsph": 1.2, "mfm": 2.0, "efg": 5.0}
+CANDIDATES = ("ssph-ac", "disph", "ydisph", "ve", "spsph", "mfm", "efg")
 
 
 def problem(n, seed=0):
@@ -50,15 +51,13 @@ def problem(n, seed=0):
                            accel=None, rho=np.ones(n), name="bench_schemes")
 
 
-def configurations(same_ngb):
-    """(label, scheme, neighbours) for the own-default and same-neighbour comparisons."""
-    others = [s for s in CANDIDATES if s in SCHEMES]
-    out = [("ssph", "ssph", None)]
-    for s in others:
-        own = (SCHEMES[s].default_neighbours or DEFAULT_NEIGHBOURS)[2]
-        out.append((f"{s} (own default, {own:g})", s, None))
-        if own != same_ngb:
-            out.append((f"{s} (at {same_ngb:g})", s, same_ngb))
+def configurations():
+    """(label, scheme, neighbours): every scheme at its own default (``hydro.defaults``)."""
+    out = []
+    for s in ("ssph",) + CANDIDATES:
+        if s in SCHEMES:
+            d = defaults(s, 2)
+            out.append((f"{s} ({d['kernel']}, {d['neighbours']:g})", s, None))
     return out
 
 
@@ -72,15 +71,15 @@ def main(argv=None):
         raise SystemExit("--repeats and --steps must be >= 1")
     prob = problem(int(a.n))
     n = prob.x.shape[0]
-    same = (SCHEMES["ssph"].default_neighbours or DEFAULT_NEIGHBOURS)[2]
-    confs = configurations(same)
+    confs = configurations()
     print(f"2D, N = {n}, {numba.get_num_threads()} threads, {a.steps} steps x {a.repeats} rounds; "
-          f"ssph at its default {same:g} neighbours")
+          "every scheme at its own defaults (hydro.defaults)")
     sims = {}
     for label, scheme, ngb in list(confs):
         try:
             sim = Simulation(prob, scheme, neighbours=ngb)
-            sim.step(sim.dt_next)                   # warm-up: compilation, first rebuilds
+            # warm-up: compilation of the step and of the driver, first rebuilds
+            sim.advance_to(1e9, max_steps=2, step_budget=None)
         except Exception as exc:    # a scheme under construction must not stop the table
             if scheme == "ssph":
                 raise
@@ -93,12 +92,12 @@ def main(argv=None):
         for label, _, _ in confs:
             sim = sims[label]
             t0 = time.perf_counter()
-            for _ in range(a.steps):
-                sim.step(sim.dt_next)
+            # the engine's own path: the compiled driver for the (Z, y) family, many steps a call
+            sim.advance_to(1e9, max_steps=sim.steps + a.steps, step_budget=None)
             per[label].append((time.perf_counter() - t0) / (a.steps * n))
     print(f"{'configuration':28s} {'us/particle-step':>16s} "
           f"{'ratio to ssph (median, min..max)':>34s}")
-    ref = np.array(per["ssph"])
+    ref = np.array(per[confs[0][0]])
     verdicts = []
     for label, scheme, ngb in confs:
         t = np.array(per[label])
