@@ -73,7 +73,8 @@ MUTANTS = [
     Mutant("zy-gradh-j-side-Zt-index", "meshless/hydro/sph/volume_element.py",
            "fj = AZ[j] * (Z[i] - Zt[i] * g[j])",
            "fj = AZ[j] * (Z[i] - Zt[j] * g[j])",
-           ("tests/test_timestep.py",),
+           ("tests/test_timestep.py", "tests/test_steploop.py::"
+            "test_pair_once_force_loop_is_the_per_row_loop_with_mass_defined_h"),
            "Zt[i] -> Zt[j] in the j-side grad-h term of the force loop"),
     Mutant("integrate-cfl-length-H", "meshless/hydro/stages.py",
            "h[i] = 0.5 * H[i]",

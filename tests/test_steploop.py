@@ -254,6 +254,36 @@ def test_force_pass_reading_the_density_pass_kernel_derivatives_is_bitwise(dim):
         ve.forces(*args, dw=s["dw"][:-1])
 
 
+@pytest.mark.parametrize("scheme", ["ssph", "disph"])
+def test_pair_once_force_loop_is_the_per_row_loop_with_mass_defined_h(scheme):
+    """The force pass evaluated once per pair (single-threaded with the density pass's dw:
+    row i also writes row j's terms, the "mirror") against every row on its own (no dw), with
+    h_from="mass" (Zt = m) and masses spread by a factor 2, so that the Zt_i and Zt_j of the
+    grad-h terms f_ij = Z_j - Zt_j g_i are told apart: every output bitwise. The mirror is
+    antisymmetric by construction, so a wrong index in one row's term conserves momentum and
+    energy; only this comparison sees it."""
+    import numba
+    from meshless.hydro.sph import volume_element as ve
+    prob = random_problem_like(2)
+    prob.m = (1.0 + np.random.default_rng(3).random(len(prob.m))) / len(prob.m)
+    sim = Simulation(prob, scheme, neighbours=20, h_from="mass", engine="python")
+    st = sim.state
+    s = sim.sums(st.x, st.v, st.m)
+    g = sim.grad_h(s)
+    assert np.ptp(sim.Zt) > 0.3 * np.mean(sim.Zt)
+    args = (st.x, st.v, st.m, st.u, st.H, st.Z, sim.Zt, g, s["y"], st.p, s["ym"], st.c,
+            st.alpha_visc, sim.pairs, sim.box, sim.kid)
+    rows = ve.forces(*args, alpha_u=1.0)
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        once = ve.forces(*args, alpha_u=1.0, dw=s["dw"])
+    finally:
+        numba.set_num_threads(old)
+    for a, b in zip(rows, once):
+        assert np.array_equal(a, b)
+
+
 def random_problem_like(dim, seed=5):
     n = {1: 120, 2: 200, 3: 400}[dim]
     rng = np.random.default_rng(seed)

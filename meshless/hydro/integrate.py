@@ -31,7 +31,7 @@ from meshless.hydro import steploop as _steploop
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.pairkernels import PARALLEL_MIN, threads_for  # noqa: F401
 from meshless.hydro.pairlist import VerletList
-from meshless.hydro.state import State, check_inside
+from meshless.hydro.state import State, check_inside, check_u
 from meshless.hydro.viscosity import Viscosity
 from meshless.hydro.sph.volume_element import density_sums, grad_h  # noqa: layering, see test_layers
 
@@ -434,14 +434,7 @@ class Simulation:
         stages the compiled step loop calls too).  Returns the scheme's diagnostics dict.
         """
         st = self.state
-        mv = ~st.fixed
-        if np.any(u[mv] <= 0) or not np.all(np.isfinite(u)):
-            bad = np.flatnonzero(~(u > 0) & mv)
-            i = int(bad[0]) if bad.size else int(np.flatnonzero(~np.isfinite(u))[0])
-            raise Breakdown(f"internal energy of particle {i} is {u[i]!r} at t={t!r} "
-                            f"(x={x[i].tolist()}, v={v[i].tolist()}); the time step is too large "
-                            "for this flow: lower cfl, or raise the viscosity",
-                            t=t, particle=i, quantity="u", value=float(u[i]))
+        check_u(x, v, u, st.fixed, t)
         if self.scheme.adaptive_h:
             try:
                 st.H = self.pairs.solve_H(x, st.H, self.n_ngb, self.kid, self._Zt_arg())

@@ -33,6 +33,19 @@ __all__ = ["kick_drift_predict", "finish", "cfl_length", "closing_kick", "next_d
 OK, LANDED, REBUILD, CHECK, BAD_U, OUTSIDE, NO_H, BAD_ZY, BAD_Z = 0, 1, 2, 3, 4, 5, 6, 7, 8
 
 
+@njit(cache=True, inline="always")
+def _half_kick(i, v, u, alpha, Q, a, du, dalpha, dQ, hdt, switch, amin, amax):
+    """One particle's half kick, v += a dt/2, u += du dt/2, Q += dQ dt/2 and alpha by its rate
+    (clipped to [amin, amax]): the first and the last stage of KDK."""
+    for d in range(v.shape[1]):
+        v[i, d] = v[i, d] + hdt * a[i, d]
+    u[i] = u[i] + hdt * du[i]
+    for r in range(Q.shape[0]):
+        Q[r, i] = Q[r, i] + hdt * dQ[r, i]
+    if switch:
+        alpha[i] = min(max(alpha[i] + hdt * dalpha[i], amin), amax)
+
+
 @njit(cache=True, parallel=True)
 def kick_drift_predict(x, v, u, alpha, Q, a, du, dalpha, dQ, fixed, dt, L, lo, hi, per,
                        switch, amin, amax, vp, up, ap, Qp, H, dH, check_box):
@@ -42,13 +55,7 @@ def kick_drift_predict(x, v, u, alpha, Q, a, du, dalpha, dQ, fixed, dt, L, lo, h
     k = Q.shape[0]
     hdt = 0.5 * dt
     for i in prange(n):
-        for d in range(dim):
-            v[i, d] = v[i, d] + hdt * a[i, d]
-        u[i] = u[i] + hdt * du[i]
-        for r in range(k):
-            Q[r, i] = Q[r, i] + hdt * dQ[r, i]
-        if switch:
-            alpha[i] = min(max(alpha[i] + hdt * dalpha[i], amin), amax)
+        _half_kick(i, v, u, alpha, Q, a, du, dalpha, dQ, hdt, switch, amin, amax)
         if not fixed[i]:
             for d in range(dim):
                 x[i, d] = x[i, d] + dt * v[i, d]
@@ -124,17 +131,9 @@ def cfl_length(H, h):
 @njit(cache=True, parallel=True)
 def closing_kick(v, u, alpha, Q, a, du, dalpha, dQ, dt, switch, amin, amax):
     """Stage 4: v += a dt/2, u += du dt/2, alpha and Q by their rates (alpha clipped)."""
-    n, dim = v.shape
-    k = Q.shape[0]
     hdt = 0.5 * dt
-    for i in prange(n):
-        for d in range(dim):
-            v[i, d] = v[i, d] + hdt * a[i, d]
-        u[i] = u[i] + hdt * du[i]
-        for r in range(k):
-            Q[r, i] = Q[r, i] + hdt * dQ[r, i]
-        if switch:
-            alpha[i] = min(max(alpha[i] + hdt * dalpha[i], amin), amax)
+    for i in prange(v.shape[0]):
+        _half_kick(i, v, u, alpha, Q, a, du, dalpha, dQ, hdt, switch, amin, amax)
 
 
 @njit(cache=True)

@@ -127,3 +127,16 @@ def check_inside(box, x, t):
             bad |= (x[:, a] < box.lo[a]) | (x[:, a] > box.hi[a])
         i = int(np.flatnonzero(bad)[0]) if bad.any() else None
         raise Breakdown(f"{exc} (at t={t!r})", t=t, particle=i, quantity="x") from None
+
+
+def check_u(x, v, u, fixed, t, fix="lower cfl, or raise the viscosity"):
+    """Internal energy positive and finite on the moving particles before an evaluation, else a
+    Breakdown naming the first bad particle, its u, x, v and ``fix``."""
+    mv = ~fixed
+    if np.any(u[mv] <= 0) or not np.all(np.isfinite(u)):
+        bad = np.flatnonzero(~(u > 0) & mv)
+        i = int(bad[0]) if bad.size else int(np.flatnonzero(~np.isfinite(u))[0])
+        raise Breakdown(f"internal energy of particle {i} is {u[i]!r} at t={t!r} "
+                        f"(x={x[i].tolist()}, v={v[i].tolist()}); the time step is too large "
+                        f"for this flow: {fix}", t=t, particle=i, quantity="u",
+                        value=float(u[i]))

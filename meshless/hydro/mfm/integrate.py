@@ -53,7 +53,7 @@ from meshless.errors import Breakdown
 from meshless.hydro.external import ARRAY, NONE, compiled_form
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.stages import finish
-from meshless.hydro.state import check_inside
+from meshless.hydro.state import check_inside, check_u
 
 __all__ = ["step", "entropy_mode"]
 
@@ -97,14 +97,7 @@ def _evaluate(scheme, sim, x, v, u, t):
     engine's dt <= cfl sqrt(h / |a|), which it applies to its own leapfrog only)."""
     st = sim.state
     n, dim = x.shape
-    mv = ~st.fixed
-    if np.any(u[mv] <= 0) or not np.all(np.isfinite(u)):
-        bad = np.flatnonzero(~(u > 0) & mv)
-        i = int(bad[0]) if bad.size else int(np.flatnonzero(~np.isfinite(u))[0])
-        raise Breakdown(f"internal energy of particle {i} is {u[i]!r} at t={t!r} "
-                        f"(x={x[i].tolist()}, v={v[i].tolist()}); the time step is too large "
-                        "for this flow: lower cfl", t=t, particle=i, quantity="u",
-                        value=float(u[i]))
+    check_u(x, v, u, st.fixed, t, fix="lower cfl")
     try:
         st.H = sim.pairs.solve_H(x, st.H, sim.n_ngb, sim.kid, sim.Zt)
     except Breakdown as exc:
