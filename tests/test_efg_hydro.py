@@ -363,7 +363,12 @@ def test_moving_contact_has_no_pressure_blip(dim, n, mass, frame):
 def sod_l1(n, **kw):
     prob = problems.get("sod", n=n)
     res, hist = run_efg(prob, **kw)
+    if not kw:
+        SOD_STATES[n] = res.state
     return prob.errors(res.state)["rho"], hist
+
+
+SOD_STATES = {}   #: end states of sod_l1 at the default options, by n
 
 
 def test_sod_1d_pinned_and_particle_lumping_worse():
@@ -448,6 +453,10 @@ def test_sod_1d_order_200_to_1600():
     import readme_tables as readme
     readme.check(l1[2], "Sod order", "efg", "Sod L1(rho), n = 800")
     readme.check(order, "Sod order", "efg", "Sod order", abs_tol=0.03)
+    # docs/fidelity.md: the star state within 0.15% of Toro's (measured 2026-12-20 after issue
+    # 19: p* 0.30304, u* 0.92765, rho*L 0.42619, rho*R 0.26551)
+    from sod_star import assert_star_within
+    print("efg n=800 star state", assert_star_within(SOD_STATES[800], 1.5e-3, "efg"))
     lumped, particle = sod_l1(400, mass="lumped")[0], sod_l1(400, mass="particle")[0]
     print(f"n=400: lumped {lumped:.3e}, particle {particle:.3e}")
     assert particle > 1.3 * l1[1] and lumped > 1.5 * l1[1]

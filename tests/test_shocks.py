@@ -18,12 +18,14 @@ import csv
 import numpy as np
 import pytest
 import readme_tables as readme
+from sod_star import assert_star_within
 
 from meshless import metrics, problems
 
 from meshless import hydro  # noqa: E402  (a broken engine must fail these tests, not skip them)
 
 _RUNS = {}
+_STATES = {}   #: the end states of sod_error's runs, by the same key
 
 
 def sod_error(scheme, n, **options):
@@ -33,6 +35,7 @@ def sod_error(scheme, n, **options):
         prob = problems.get("sod", dim=1, n=n)
         res = hydro.run(prob, scheme=scheme, t_end=0.2, progress=False, **options)
         _RUNS[key] = prob.errors(res.state, 0.2), res.steps
+        _STATES[key] = res.state
     return _RUNS[key]
 
 
@@ -151,6 +154,14 @@ def test_sod_readme_numbers(scheme):
     assert np.all(np.diff(e) < 0)
     readme.check(e[2], "Sod order", scheme, "Sod L1(rho), n = 800")
     readme.check(q, "Sod order", scheme, "Sod order")
+    # docs/fidelity.md: the star state at n = 800 within 0.15% of Toro's for ssph, ssph-ac,
+    # disph, ydisph, mfm (and efg, tests/test_efg_hydro.py); ve and spsph are off by up to
+    # 0.66% (rho*R) and 1.05% (rho*L), measured 2026-12-20 (p*, u*, rho*L, rho*R): ssph 0.30307,
+    # 0.92746, 0.42623, 0.26552; mfm 0.30314, 0.92740, 0.42634, 0.26557; ve 0.30227, 0.92712,
+    # 0.42595, 0.26381; spsph 0.30049, 0.93043, 0.42185, 0.26752
+    rel = {"ve": 1e-2, "spsph": 1.5e-2}.get(scheme, 1.5e-3)
+    star = assert_star_within(_STATES[(scheme, 800, ())], rel, scheme)
+    print(f"sod 1D {scheme} n=800 star state {star}")
 
 
 def _load_study(name):
