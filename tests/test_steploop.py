@@ -284,6 +284,22 @@ def test_pair_once_force_loop_is_the_per_row_loop_with_mass_defined_h(scheme):
         assert np.array_equal(a, b)
 
 
+@pytest.mark.parametrize("scheme", ["ssph", "disph"])
+def test_dH_is_the_rate_of_the_solved_H(scheme):
+    """stages.h_rate's dH/dt (the Newton start of the next step's H) against the rate of the H
+    the solve finds after one small step: (H(t + dt) - H(t)) / dt = dH + O(dt). Measured (2D,
+    200 random particles, ||.|| relative): 0.0386 at dt = 1e-4, 0.0772 at 2e-4, 0.154 at 4e-4,
+    first order as it should be; a wrong sign or factor in dH gives O(1) at every dt."""
+    err = []
+    for dt in (2e-4, 1e-4):
+        sim = Simulation(random_problem_like(2), scheme, neighbours=20, engine="python")
+        H0, dH = sim.state.H.copy(), sim.state.dH.copy()
+        sim.step(dt)
+        err.append(np.linalg.norm((sim.state.H - H0) / dt - dH) / np.linalg.norm(dH))
+    assert err[1] < 0.05
+    assert 1.8 < err[0] / err[1] < 2.2
+
+
 def random_problem_like(dim, seed=5):
     n = {1: 120, 2: 200, 3: 400}[dim]
     rng = np.random.default_rng(seed)
