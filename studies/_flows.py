@@ -219,3 +219,38 @@ def run_series(problem, scheme, times, measure, keep=(), **options):
 def sample_times(t_end, dt):
     """0, dt, 2 dt, ... up to t_end (rounded to 1e-10)."""
     return [float(t) for t in np.round(np.arange(0.0, t_end + 0.5 * dt, dt), 10)]
+
+
+def map_panel(ax, r, t, draw):
+    """One panel of a particle-map figure: ``draw(ax, m)`` with the map of run ``r`` (a study
+    result with ``maps``) at time ``t``, its arrays as floats, or the reason there is none
+    written in the panel ("not run", "not run this far", "failed at t = ...").  Returns what
+    ``draw`` returns (the artist for the colour bar), None without a map."""
+    m = None if r is None else {round(mm["t"], 9): mm for mm in r.get("maps", ())}.get(round(t, 9))
+    if m is None:
+        if r is None:
+            txt = "not run"
+        elif r.get("t_fail") is not None:
+            txt = f"failed at t = {r['t_fail']:.3g}"
+        else:
+            txt = "not run this far" if r["status"] == "ok" else r["status"]
+        ax.text(0.5, 0.5, txt, ha="center", va="center", transform=ax.transAxes, fontsize=8)
+        return None
+    return draw(ax, {k: np.asarray(v, dtype=float) for k, v in m.items()})
+
+
+def finish_maps(fig, axes, im, title, label, path, top=0.96):
+    """Equal aspect and no ticks on every panel, the title, a colour bar of ``im`` at the right
+    (labelled ``label``) and the figure saved to ``path`` (90 dpi) and closed."""
+    import matplotlib.pyplot as plt
+    for ax in np.ravel(axes):
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.95, top))
+    if im is not None:
+        cax = fig.add_axes((0.955, 0.25, 0.01, 0.5))
+        fig.colorbar(im, cax=cax, label=label)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -242,33 +242,17 @@ def _figure_maps(results, grids, out):
                 j = 1
             for p, r in sub:
                 ax = axes[i, j]
-                m = {round(mm["t"], 9): mm for mm in r["maps"]}.get(round(t, 9))
-                if m is None:
-                    txt = {"ok": "not run this far",
-                           "failed": f"failed at t = {r['t_fail']:.3g}"
-                           if r.get("t_fail") is not None else "failed"}.get(r["status"],
-                                                                             r["status"])
-                    ax.text(0.5, 0.5, txt, ha="center", va="center", transform=ax.transAxes,
-                            fontsize=8)
-                else:
-                    im = ax.scatter(m["x"], m["y"], c=m["rho"], s=0.8 * (150.0 / n) ** 2,
-                                    linewidths=0, **kw)
+                im = _flows.map_panel(ax, r, t, lambda ax, m: ax.scatter(
+                    m["x"], m["y"], c=m["rho"], s=0.8 * (150.0 / n) ** 2, linewidths=0,
+                    **kw)) or im
                 ax.set_title(f"{p['scheme']}, t = {t:g}", fontsize=8)
                 j += 1
         for ax in axes.ravel():
             ax.set_xlim(0, 1)
             ax.set_ylim(0, 1)
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
-        fig.suptitle(f"McNally KH density: the grid and {n}^2 particles per scheme "
-                     f"({SETTINGS_MAIN} settings)", fontsize=10)
-        fig.tight_layout(rect=(0, 0, 0.95, 0.96))
-        if im is not None:
-            cax = fig.add_axes((0.955, 0.25, 0.01, 0.5))
-            fig.colorbar(im, cax=cax, label="rho")
-        fig.savefig(out / f"kh_maps_n{n}.png", dpi=90)
-        plt.close(fig)
+        _flows.finish_maps(fig, axes, im, f"McNally KH density: the grid and {n}^2 particles "
+                           f"per scheme ({SETTINGS_MAIN} settings)", "rho",
+                           out / f"kh_maps_n{n}.png")
 
 
 def report_section(out) -> str:

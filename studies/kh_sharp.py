@@ -246,40 +246,26 @@ def _figure_maps(results, out):
                 r = next((r for p, r in results if (p["scheme"], p["n"], p["contrast"])
                           == (s, n, c)), None)
                 want = T_GAP if kind == "gap" else t_end(c)
-                m = None if r is None else {round(mm["t"], 9): mm
-                                            for mm in r["maps"]}.get(round(want, 9))
-                if m is None:
-                    txt = "not run" if r is None else (
-                        f"failed at t = {r['t_fail']:.3g}" if r.get("t_fail") is not None
-                        else r["status"])
-                    ax.text(0.5, 0.5, txt, ha="center", va="center", transform=ax.transAxes,
-                            fontsize=8)
-                else:
-                    m = {k: np.asarray(v, dtype=float) for k, v in m.items()}
-                    if kind == "maps":
-                        im = ax.scatter(m["x"], m["y"], c=m["rho"] / c,
-                                        s=0.5 * (150.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
-                        ax.set_xlim(0, 1)
-                        ax.set_ylim(0, 1)
-                    else:
-                        sel = (m["x"] < 0.25) & (np.abs(m["y"] - 0.25) < 0.1)
-                        im = ax.scatter(m["x"][sel], m["y"][sel], c=m["rho"][sel] / c,
-                                        s=6.0 * (48.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
-                        ax.set_xlim(0, 0.25)
-                        ax.set_ylim(0.15, 0.35)
+                im = _flows.map_panel(ax, r, want, lambda ax, m: _draw(ax, m, kind, n, c, kw)) or im
                 ax.set_title(f"{s}, contrast {c:g}, n = {n}, t = {want:g}", fontsize=6.5)
-                ax.set_aspect("equal")
-                ax.set_xticks([])
-                ax.set_yticks([])
         what = ("density at the end of the fit window" if kind == "maps" else
                 f"particles within 0.1 of the interface y = 1/4 at t = {T_GAP:g}")
-        fig.suptitle(f"sharp KH: {what} (default settings)", fontsize=10)
-        fig.tight_layout(rect=(0, 0, 0.95, 0.95))
-        if im is not None:
-            cax = fig.add_axes((0.955, 0.25, 0.01, 0.5))
-            fig.colorbar(im, cax=cax, label="rho / contrast")
-        fig.savefig(out / f"{kind}.png", dpi=90)
-        plt.close(fig)
+        _flows.finish_maps(fig, axes, im, f"sharp KH: {what} (default settings)",
+                           "rho / contrast", out / f"{kind}.png", top=0.95)
+
+
+def _draw(ax, m, kind, n, c, kw):
+    """A panel of :func:`_figure_maps`: the whole box, or the particles near the interface."""
+    if kind == "maps":
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+        return ax.scatter(m["x"], m["y"], c=m["rho"] / c, s=0.5 * (150.0 / n) ** 2 / np.sqrt(c),
+                          linewidths=0, **kw)
+    sel = (m["x"] < 0.25) & (np.abs(m["y"] - 0.25) < 0.1)
+    ax.set_xlim(0, 0.25)
+    ax.set_ylim(0.15, 0.35)
+    return ax.scatter(m["x"][sel], m["y"][sel], c=m["rho"][sel] / c,
+                      s=6.0 * (48.0 / n) ** 2 / np.sqrt(c), linewidths=0, **kw)
 
 
 def report_section(out) -> str:
