@@ -197,12 +197,12 @@ CASES["square24-mfm"] = ("slow", "test_mfm.py::test_square_against_ssph[24]", sq
 CASES["noh2d-ssph"] = ("slow", "test_noh.py::test_noh_2d_cylindrical[ssph]", noh2d, ("ssph",))
 for _s in ("ssph-ac", "disph", "ydisph", "ve", "spsph", "efg"):
     CASES[f"gresho-{_s}"] = ("slow", f"test_noise_study.py::test_gresho_every_scheme[{_s}]", gresho, (_s,))
-CASES["efg-gresho64-total"] = ("slow", "test_efg_hydro.py::test_gresho_64_per_frame[total]", efg_gresho64, ("total",))
-CASES["efg-gresho64-rebuild10"] = ("slow", "test_efg_hydro.py::test_gresho_64_per_frame[rebuild_every=10]",
+CASES["efg-gresho64-total"] = ("full", "test_efg_hydro.py::test_gresho_64_per_frame[total]", efg_gresho64, ("total",))
+CASES["efg-gresho64-rebuild10"] = ("full", "test_efg_hydro.py::test_gresho_64_per_frame[rebuild_every=10]",
                                    efg_gresho64, ("rebuild_every=10",))
 CASES["sod800-ssph"] = ("slow", "test_shocks.py::test_sod_readme_numbers[ssph]", sod, ("ssph",))
 CASES["blip10-disph"] = ("slow", "test_contact.py::test_blip_readme_numbers[disph-10]", blip, ("disph", 10))
-CASES["strong400-mfm-8"] = ("slow", "test_mfm.py::test_strong_shock_n400[8-0.0975]", strong, (8,))
+CASES["strong400-mfm-8"] = ("slow", "test_mfm.py::test_strong_shock_n400[8-0.089]", strong, (8,))
 CASES["kh128-ssph"] = ("slow", "test_kh_study.py::test_kh_128_disph_near_grid_ssph_lower", kh, ("ssph", 128))
 CASES["kh128-disph"] = ("slow", "test_kh_study.py::test_kh_128_disph_near_grid_ssph_lower", kh, ("disph", 128))
 CASES["square48-mfm"] = ("full", "test_mfm.py::test_square_against_ssph[48]", square_mfm, ("mfm", 48))
@@ -270,6 +270,12 @@ def markdown(path):
             move = diff / abs(b) if b else diff          # absolute for a pinned zero
             verdict = ("bitwise" if diff == 0 else "round-off only" if move < 1e-9 else
                        "moved, within its band" if move < 0.05 else "MOVED: re-pin")
+            failed = [r for r in rs if r["q"].get("failed") or r["q"].get("error")
+                      or r["q"].get("status") not in (None, "ok")]
+            if failed:
+                verdict = (f"FAILED from {len(failed)} of {len(rs)} starts (t = "
+                           + ", ".join(f"{r['q'].get('t_fail', float('nan')):.3g}"
+                                       for r in failed) + "): re-pin")
             print(f"| `{rs[0]['test']}` ({name}) | {rs[0]['tier']} | {k} | {b:.6g} | "
                   f"{len(vals)} | {move:.2g} | {verdict} |")
 

@@ -576,19 +576,38 @@ def test_kh_48_runs_and_needs_the_subzonal_pressures():
         kh(48, hourglass=0)
 
 
-@pytest.mark.parametrize("frame,expected", [
-    pytest.param("rebuild_every=10", 0.0498, marks=pytest.mark.full),     # 40 min loaded
-    pytest.param("total", None, marks=pytest.mark.full)])
+@pytest.mark.full
+@pytest.mark.parametrize("frame,expected", [("rebuild_every=10", 0.0498), ("total", 0.215)])
 def test_gresho_64_per_frame(frame, expected):
-    # the issue: 64^2 runs in the default frame and in the total frame without failing;
-    # measured (default) L1 0.0498 (issue 9: 0.1270), total frame: see docs sec. 11 (issue 9
-    # broke down at t = 0.47)
-    l1 = gresho_l1(64, **FRAMES[frame])
-    print(f"Gresho 64^2 t=1 efg frame {frame}: L1(v_phi) {l1:.4f}")
-    if expected is not None:
-        assert l1 == pytest.approx(expected, rel=0.1)
-    else:
-        assert np.isfinite(l1)
+    """Gresho 64^2 to t = 1 in the default frame and in the total frame, from the exact start
+    and from two starts moved at round-off (tests/roundoff_audit.py: perturb_roundoff, one ulp
+    of the box scale, seeds 0 and 1).
+
+    The round-off audit (docs/testing.md, 2026-12-20) found the default frame marginal: the
+    exact start and seed 0 run to t = 1 (L1(v_phi) 0.0504, 0.0499), seed 1 breaks down at
+    t = 0.898. So "runs" is not pinned from one start (a coin toss on another machine); what is
+    robust: every start either ends within 10% of the measured L1 or breaks down late (t > 0.8;
+    issue 9's broke down at t = 0.47), and at least one of the three runs to the end. The total
+    frame runs from all three (0.2152, moved 2e-4)."""
+    from roundoff_audit import perturb_roundoff
+    outcomes = []
+    for seed in (None, 0, 1):
+        prob = problems.get("gresho", n=64)
+        if seed is not None:
+            prob = perturb_roundoff(prob, seed)
+        try:
+            res, _ = run_efg(prob, t_end=1.0, **FRAMES[frame])
+        except ValueError as exc:
+            outcomes.append(("failed", getattr(exc, "t", None)))
+            continue
+        outcomes.append(("ok", prob.measure(res.state, 1.0)["l1_vphi"]))
+    print(f"Gresho 64^2 t=1 efg frame {frame}: {outcomes}")
+    assert any(k == "ok" for k, _ in outcomes)
+    for kind, value in outcomes:
+        if kind == "ok":
+            assert value == pytest.approx(expected, rel=0.1)
+        else:
+            assert value is not None and value > 0.8
 
 
 def test_singular_phi_in_the_ilu_is_a_clear_error():
