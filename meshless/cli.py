@@ -458,21 +458,21 @@ def _cmd_plot(args):
 
 def _cmd_run(args):
     try:
-        from meshless.hydro import run_cli
+        from meshless.cli_run import run_command
         from meshless.hydro import memory as hydro_memory
     except ImportError as exc:
-        print(f"meshless run: meshless.hydro.run_cli is not available ({exc}); the hydro "
+        print(f"meshless run: the hydro engine is not available ({exc}); the hydro "
               "module is missing or incomplete in this installation", file=sys.stderr)
         return 2
     from meshless import memory
     limit0 = memory.LIMIT
     try:
-        return _run_checked(args, run_cli, hydro_memory, memory)
+        return _run_checked(args, run_command, hydro_memory, memory)
     finally:
         memory.LIMIT = limit0           # --max-memory applies to this command only
 
 
-def _run_checked(args, run_cli, hydro_memory, memory):
+def _run_checked(args, run_command, hydro_memory, memory):
     try:   # the memory of the whole run, from the particle count alone: nothing is allocated
         max_memory = getattr(args, "max_memory", None)
         if max_memory is not None:
@@ -498,7 +498,7 @@ def _run_checked(args, run_cli, hydro_memory, memory):
         warnings.simplefilter("always", RuntimeWarning)
         warnings.simplefilter("always", UserWarning)
         try:
-            rc = run_cli(args)
+            rc = run_command(args)
         finally:
             _print_warnings("meshless run", caught)
     return int(rc or 0)

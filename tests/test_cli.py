@@ -71,9 +71,9 @@ def test_study_all_and_quick_flag(tmp_path, capsys):
 def test_run_dispatches_to_hydro(monkeypatch, capsys):
     import types
     seen = {}
-    fake = types.ModuleType("meshless.hydro")
-    fake.run_cli = lambda args: seen.setdefault("args", args) and 0
-    monkeypatch.setitem(sys.modules, "meshless.hydro", fake)
+    fake = types.ModuleType("meshless.cli_run")
+    fake.run_command = lambda args: seen.setdefault("args", args) and 0
+    monkeypatch.setitem(sys.modules, "meshless.cli_run", fake)
     argv = ["run", "sod", "--scheme", "disph", "--n", "700", "--t-end", "0.2",
             "--snapshots", "0.05,0.1", "--dim", "1"]
     assert cli.main(argv) == 0
@@ -85,9 +85,9 @@ def test_run_dispatches_to_hydro(monkeypatch, capsys):
 
 
 def test_run_without_hydro_is_a_clear_error(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "meshless.hydro", None)   # import raises ImportError
+    monkeypatch.setitem(sys.modules, "meshless.cli_run", None)   # import raises ImportError
     assert cli.main(["run", "sod", "--scheme", "ssph", "--n", "10"]) == 2
-    assert "meshless.hydro.run_cli is not available" in capsys.readouterr().err
+    assert "the hydro engine is not available" in capsys.readouterr().err
 
 
 def test_new_subcommands_and_options_in_help(capsys):
@@ -146,7 +146,8 @@ def test_a_registered_scheme_is_in_the_help_and_runs_by_name(monkeypatch, capsys
     assert cli.main(["run", "--help"]) == 0
     assert "mfm, efg, mine-test" in " ".join(capsys.readouterr().out.split())
     seen = {}
-    monkeypatch.setattr(hydro, "run_cli", lambda args: seen.setdefault("a", args) and 0)
+    from meshless import cli_run
+    monkeypatch.setattr(cli_run, "run_command", lambda args: seen.setdefault("a", args) and 0)
     assert cli.main(["run", "sod", "--scheme", "mine-test", "--n", "8", "--set", "knob=2"]) == 0
     assert seen["a"].scheme_params == {"knob": 2} and seen["a"].engine_params == {}
 

@@ -198,17 +198,8 @@ def test_theta_scheme_cg_names_the_step():
 
 def test_cli_prints_each_distinct_warning_once(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    import importlib
-    run_mod = importlib.import_module("meshless.hydro.run")
-
-    real = run_mod.run
-
-    def run_with(*a, **kw):             # the CLI has no --set yet: pass maxiter through
-        return real(*a, mass="cg", maxiter=1, **kw)
-
-    monkeypatch.setattr(run_mod, "run", run_with)
     rc = cli.main(["run", "sod", "--scheme", "efg", "--n", "60", "--t-end", "0.02", "--quiet",
-                   "--out", str(tmp_path / "o")])
+                   "--set", "mass=cg", "--set", "maxiter=1", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert rc == 0, err
     lines = [ln for ln in err.splitlines() if "ConvergenceWarning" in ln]

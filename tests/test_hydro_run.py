@@ -81,7 +81,8 @@ def test_cli_writes_npz(tmp_path):
     args = argparse.Namespace(problem="sod", scheme="ssph", n=60, dim=None, kernel=None,
                               neighbours=None, t_end=0.02, snapshots=[0.01], out=str(tmp_path),
                               checkpoint_every=None, restart=None)
-    assert hydro.run_cli(args) == 0
+    from meshless.cli_run import run_command
+    assert run_command(args) == 0
     arrays, meta = io.load_snapshot(tmp_path / "final.npz")
     assert {"x", "v", "m", "u", "rho", "p"} <= set(arrays)
     assert meta["t"] == 0.02 and meta["scheme"]["name"] == "ssph" and meta["problem"] == "sod"

@@ -41,7 +41,7 @@ LAYERS = {
     "meshless.hydro": 5, "meshless.hydro.steploop": 5, "meshless.hydro.integrate": 5,
     "meshless.hydro.checkpoint": 5, "meshless.hydro.run": 5,
     "meshless.study": 6, "meshless.report": 6, "meshless.plot": 6, "meshless.testing": 6,
-    "meshless.cli": 6, "meshless.__main__": 6,
+    "meshless.cli": 6, "meshless.cli_run": 6, "meshless.__main__": 6,
 }
 #: the families of layer 4: a module of one never imports a module of another
 FAMILIES = ("meshless.hydro.sph", "meshless.hydro.mfm", "meshless.hydro.efg",

@@ -139,12 +139,12 @@ def test_cli_refuses_in_one_line_exit_2(argv, count, capsys, tmp_path, monkeypat
 
 
 def test_cli_memory_error_anywhere_is_one_line_exit_2(capsys, monkeypatch, tmp_path):
-    import meshless.hydro as hydro_pkg
+    from meshless import cli_run
 
     def boom(args):
         np.empty((2 ** 22, 2 ** 22, 2 ** 8))       # numpy's own MemoryError (32 PiB)
 
-    monkeypatch.setattr(hydro_pkg, "run_cli", boom)
+    monkeypatch.setattr(cli_run, "run_command", boom)
     assert cli.main(["run", "sod", "--scheme", "ssph", "--n", "100"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "meshless run: error: out of memory (Unable to allocate" in err

@@ -34,7 +34,7 @@ from meshless.errors import Breakdown, ConvergenceError, ConvergenceWarning
 from meshless.hydro.defaults import defaults
 from meshless.hydro.eos import IdealGas
 from meshless.hydro.integrate import DEFAULT_NEIGHBOURS, STEP_BUDGET, Context, Simulation
-from meshless.hydro.run import Result, run, run_cli
+from meshless.hydro.run import Result, run
 from meshless.hydro.scheme import SCHEMES, Evaluation, Scheme, make, register
 from meshless.hydro.state import State
 from meshless.hydro.viscosity import Viscosity
@@ -43,7 +43,7 @@ from meshless.hydro.sph.volume_element import ImplicitVolume, implicit_volume
 # the flavours register themselves in SCHEMES when imported (this order is the scheme order)
 from meshless.hydro import sph, mfm, efg  # noqa: E402,F401
 
-__all__ = ["run", "run_cli", "Result", "SCHEMES", "Scheme", "Evaluation", "register", "make",
+__all__ = ["run", "Result", "SCHEMES", "Scheme", "Evaluation", "register", "make",
            "State", "Simulation", "Context", "Viscosity", "IdealGas", "implicit_volume",
            "ImplicitVolume", "DEFAULT_NEIGHBOURS", "STEP_BUDGET", "Breakdown",
            "ConvergenceError", "ConvergenceWarning", "defaults"]
