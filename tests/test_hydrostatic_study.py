@@ -110,6 +110,45 @@ def test_air_water_every_scheme(scheme):
     check(scheme)
 
 
+def mfm_vrms_series(neighbours, t_end, ulp_seed=None):
+    """mfm's v_rms/c_s every 0.1 on the air-on-water column (ratio 10, n = 32) at ``neighbours``
+    (None: the default, 16), from the exact start or a perturb_ulp start."""
+    from meshless import problems
+    mod = _study()
+    prob = problems.get("hydrostatic", dim=2, n=32, ratio=10.0, t_end=t_end)
+    if ulp_seed is not None:
+        prob = mod.perturb_ulp(prob, ulp_seed)
+    kw = {} if neighbours is None else {"neighbours": float(neighbours)}
+    r = mod._flows.run_series(prob, "mfm", mod._flows.sample_times(t_end, 0.1),
+                              lambda st, t: prob.metrics["column"](prob, st, t), **kw)
+    assert r["status"] == "ok", r["error"]
+    return [m["mach_rms"] for m in r["metrics"]]
+
+
+@pytest.mark.slow
+def test_mfm_air_water_instability_is_the_neighbour_number():
+    """mfm's air-on-water interface goes unstable after t ~ 0.9 since issue 20 (ROUNDOFF_SEEDED);
+    the cause is the 2D neighbour number that issue 20 lowered from 20 to 16 (for the McNally
+    KH, docs/methods/mfm.md), not its conserved-variable step. Measured 2026-12-20
+    (v_rms/c_s, the exact start; docs/methods/mfm.md "Neighbour numbers"):
+
+    * 16 (default): <= 3.7e-5 to t = 0.9, 7.7e-4 at t = 1, 9.5e-3 at 1.1 (with the engine's
+      leapfrog instead: 1.7e-3 at t = 1, so not the integrator);
+    * 20: <= 6.8e-5 at every sample to t = 2 (1.6e-5 at t = 2), bitwise the same printed values
+      from two ulp-moved starts; 24: <= 8.5e-5 to t = 2; 32: quiet to t = 1.7, then 3.4e-4 at
+      1.9 and 1.9e-3 at 2.
+
+    Pinned: at 20 neighbours quiet (< 1e-4) to t = 2 from the exact start and two ulp starts;
+    at 16 above 3e-4 at t = 1 (every start measured: 7.7e-4 .. 7.5e-3)."""
+    for seed in (None, 0, 1):
+        series = mfm_vrms_series(20, 2.0, seed)
+        print(f"mfm 20 neighbours, ulp seed {seed}: max v_rms/c_s to t = 2 {max(series):.3g}")
+        assert max(series) < 1e-4
+    at16 = mfm_vrms_series(None, 1.0)
+    print(f"mfm 16 neighbours: v_rms/c_s(1) {at16[-1]:.3g}, max to 0.8 {max(at16[:9]):.3g}")
+    assert max(at16[:9]) < 1e-4 and at16[-1] > 3e-4
+
+
 #: the ulp-perturbed starts of the round-off ensemble (studies/hydrostatic.py: perturb_ulp)
 ULP_SEEDS = tuple(range(10))
 
