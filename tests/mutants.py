@@ -139,8 +139,8 @@ MUTANTS = [
            ("tests/test_switches.py",),
            "ssph-ac conductivity coefficient halved"),
     Mutant("schemes-ydisph-relaxation-exponent", "meshless/hydro/sph/flavour.py",
-           "zn = (1.0 - w) * Z[i] + w * E[i] ** a * (Z[i] / y[i]) ** (1.0 - a)",
-           "zn = (1.0 - w) * Z[i] + w * E[i] ** a * (Z[i] / y[i]) ** (1.0 + a)",
+           "g = E[i] ** a * (Z[i] / y[i]) ** (1.0 - a)",
+           "g = E[i] ** a * (Z[i] / y[i]) ** (1.0 + a)",
            ("tests/test_hydro_schemes.py",),
            "wrong exponent in the ydisph relaxation (wrong fixed point)"),
     # ---- Riemann solver

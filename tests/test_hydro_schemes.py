@@ -99,6 +99,33 @@ def test_ydisph_relaxation_converges_to_fixed_point():
     assert it[0.3] > it[0.8]
 
 
+@pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])
+def test_ydisph_optimal_relaxation_step(alpha):
+    """The default step w = 2 / (1 + alpha) (YDISPH docstring: Richardson's optimal step for a
+    spectrum in [alpha, 1]) reaches the same fixed point as w = 1 (to the tolerance) in fewer
+    iterations. If the slowest mode had kernel response 0 (s = alpha), the rates would be
+    (1 - alpha)/(1 + alpha) and 1 - alpha, the counts in the ratio
+    ln(1 - alpha) / ln((1 - alpha)/(1 + alpha)) = 0.58 / 0.63 / 0.73 for alpha = 0.3 / 0.5 / 0.8;
+    the particle-scale modes keep some response, so the gain is smaller: measured 2026-12-20
+    from this cold start 46/70 = 0.66, 27/37 = 0.73, 14/16 = 0.875 (and warm-started steps:
+    Sod 720 21.3 -> 17.4 iterations, 2D KH 32^2 18.6 -> 14.0, Gresho 32^2 19.4 -> 13.1).
+    Asserted: fewer iterations at every alpha, at most 0.8 of w = 1's for alpha <= 0.5, the
+    same Z to 1e-9. A step w >= 2 diverges and is refused."""
+    runs = {w: Simulation(random_problem(), "ydisph", neighbours=20, alpha=alpha, tol=1e-12,
+                          relax=w) for w in (1.0, None)}
+    its = {w: r.last["iterations"] for w, r in runs.items()}
+    print(f"ydisph alpha={alpha}: iterations w=1 {its[1.0]}, w=2/(1+alpha) {its[None]}")
+    assert runs[None].scheme.relax == pytest.approx(2 / (1 + alpha))
+    assert its[None] < its[1.0]
+    if alpha <= 0.5:
+        assert its[None] <= 0.8 * its[1.0]
+    assert np.allclose(runs[None].state.Z, runs[1.0].state.Z, rtol=1e-9, atol=0)
+    with pytest.raises(ValueError, match=r"relax=2\.0 must be in \(0, 2\)"):
+        Simulation(random_problem(), "ydisph", neighbours=20, relax=2.0)
+    with pytest.raises(ValueError, match=r"relax='fast' must be in \(0, 2\)"):
+        Simulation(random_problem(), "ydisph", neighbours=20, relax="fast")
+
+
 def test_ve_first_law_per_particle():
     """ve: m_i du_i/dt = -p_i dV_i/dt exactly (no viscosity), and V drifts from sum V W = 1."""
     sim = Simulation(random_problem(), "ve", neighbours=20, av=False)

@@ -77,7 +77,8 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
     ``dmode`` is the density loop's mode (1: grad-h sums and the mass density, 2: also div v
     and |curl v|).  ``relax`` = (alpha, w, tol, max_iter) of ``Z_RELAX``: with E_i =
     weight(m_i, u_i) and the warm start Z^0 = E ratio (the Z/E of the last evaluation),
-    Z^{k+1} = (1 - w) Z^k + w E^alpha (Z^k / y^k)^(1 - alpha), y^k = sum_j Z^k_j W_ij, until
+    Z^{k+1} = (1 - w) Z^k + w E^alpha (Z^k / y^k)^(1 - alpha), y^k = sum_j Z^k_j W_ij (a
+    particle whose over-relaxed iterate would not be positive takes w = 1 that once), until
     max_i |Z^{k+1} - Z^k| / Z^k < tol; the last (Z^k, y^k) are used, so y is the kernel sum
     of the Z it goes with (talk eq. 8; ``YDISPH`` docstring).  ``stats`` receives (iterations,
     residual, constraint = max_i |sum_j V_j W_ij - 1| for ``Z_VOLUME``, 1.0 when the
@@ -107,9 +108,12 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
             finite = True
             for i in range(n):
                 if a == 1.0:
-                    zn = (1.0 - w) * Z[i] + w * E[i]
+                    g = E[i]
                 else:
-                    zn = (1.0 - w) * Z[i] + w * E[i] ** a * (Z[i] / y[i]) ** (1.0 - a)
+                    g = E[i] ** a * (Z[i] / y[i]) ** (1.0 - a)
+                zn = (1.0 - w) * Z[i] + w * g
+                if not zn > 0.0:            # over-relaxation (w > 1) overshot zero: plain step
+                    zn = g
                 r = abs(zn - Z[i]) / Z[i]
                 if not np.isfinite(r):
                     finite = False

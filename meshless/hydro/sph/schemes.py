@@ -217,8 +217,8 @@ class DISPH(ZYScheme):
         return np.array([sim.gamma - 1.0])
 
 
-#: ydisph's relaxation contracts every mode by at least 1 - w alpha per iteration (module
-#: docstring of YDISPH: 0.5 at the defaults), so after RELAXATION_HARD_ITER iterations a last
+#: ydisph's relaxation contracts every mode by max(|1 - w alpha|, |1 - w|) per iteration or
+#: less (module docstring of YDISPH: 1/3 at the defaults), so after RELAXATION_HARD_ITER iterations a last
 #: change of Z still >= RELAXATION_HARD (100 %) means it does not converge: p is wrong
 RELAXATION_HARD, RELAXATION_HARD_ITER = 1.0, 5
 
@@ -259,14 +259,22 @@ class YDISPH(ZYScheme):
     Parameters: ``alpha`` (default 0.5: the largest alpha of the measured grid 1, 0.7, 0.5, ...,
     0.05 whose Toro test 3 has no density above 1.5x the exact maximum at 4, 5, 8 and 10
     neighbours, docs/hydro.md "Strong shocks"; None -> 1/gamma, Hopkins 2013 pressure-entropy), ``relax``
-    (w, default 1), ``tol`` (1e-10), ``max_iter`` (500).  Linearised, a mode with kernel
-    response kappa shrinks by 1 - w (alpha + kappa (1 - alpha)) per iteration: alpha -> 0
-    approaches the implicit volume element and the iteration count measures its conditioning.
+    (w; default None: 2 / (1 + alpha), see below), ``tol`` (1e-10), ``max_iter`` (500).
+
+    Linearised about the fixed point (in ln Z), a mode with kernel response kappa shrinks by
+    1 - w s per iteration, s = alpha + kappa (1 - alpha).  The kernels' Fourier transforms are
+    non-negative (B-splines: powers of sinc; Wendland: positive definite), so kappa is in
+    [0, 1] and s in [alpha, 1]: the iteration converges for 0 < w < 2, and the w that minimises
+    max |1 - w s| over that range (Richardson's optimal step for a spectrum in [alpha, 1]) is
+    w = 2 / (1 + alpha), contracting by (1 - alpha) / (1 + alpha) per iteration instead of
+    1 - alpha at w = 1 (alpha = 0.5: 1/3 against 1/2; docs/hydro.md "ydisph's relaxation").
+    alpha -> 0 approaches the implicit volume element and the iteration count measures its
+    conditioning.  alpha = 1 gives w = 1 and Z = E: DISPH, bitwise.
     """
 
     name = "ydisph"
     claims = ZYScheme.claims | {"contact", "engines"}
-    defaults = {"alpha": 0.5, "relax": 1.0, "tol": 1e-10, "max_iter": 500}
+    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-10, "max_iter": 500}
     zmode = Z_RELAX
     zkind = flavour.Z_THERMAL        # E = (gamma - 1) m u
 
@@ -278,9 +286,14 @@ class YDISPH(ZYScheme):
         self.alpha = 1.0 / sim.gamma if a is None else float(a)
         if not 0.0 < self.alpha <= 1.0:
             raise ValueError(f"ydisph alpha={self.alpha!r} must be in (0, 1] (1 = disph)")
-        w = float(self.params["relax"])
-        if not 0.0 < w <= 1.0:
-            raise ValueError(f"ydisph relax={w!r} must be in (0, 1]")
+        w = self.params["relax"]
+        try:
+            self.relax = 2.0 / (1.0 + self.alpha) if w is None else float(w)
+        except (TypeError, ValueError):
+            self.relax = float("nan")
+        if not 0.0 < self.relax < 2.0:
+            raise ValueError(f"ydisph relax={w!r} must be in (0, 2) (None: the optimal "
+                             f"2 / (1 + alpha) = {2.0 / (1.0 + self.alpha):.4g})")
         check_maxiter(self.params["max_iter"], "ydisph max_iter")
         if not 0.0 < float(self.params["tol"]) < 1.0:
             raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-10")
@@ -291,7 +304,7 @@ class YDISPH(ZYScheme):
                 sim.state.extra["ydisph_ratio"], dtype=float)
 
     def relax_params(self):
-        return np.array([self.alpha, float(self.params["relax"]), float(self.params["tol"]),
+        return np.array([self.alpha, self.relax, float(self.params["tol"]),
                          float(int(self.params["max_iter"]))])
 
     def inputs(self, sim, u, V):
