@@ -139,14 +139,18 @@ def test_mfm_air_water_instability_is_the_neighbour_number():
       1.9 and 1.9e-3 at 2.
 
     Pinned: at 20 neighbours quiet (< 1e-4) to t = 2 from the exact start and two ulp starts;
-    at 16 above 3e-4 at t = 1 (every start measured: 7.7e-4 .. 7.5e-3)."""
+    at 16 quiet to t = 0.8 (5.6e-5 in every start) and unstable after it, pinned where the
+    growth has saturated, not at its round-off-seeded onset (at t = 1 the starts give 7.7e-4 ..
+    7.5e-3): max over t >= 1.1 (to 1.5) > 2e-3, measured 9.5e-3, 7.3e-3, 8.0e-3, 8.4e-3 from the
+    exact start and ulp seeds 0, 1, 2."""
     for seed in (None, 0, 1):
         series = mfm_vrms_series(20, 2.0, seed)
         print(f"mfm 20 neighbours, ulp seed {seed}: max v_rms/c_s to t = 2 {max(series):.3g}")
         assert max(series) < 1e-4
-    at16 = mfm_vrms_series(None, 1.0)
-    print(f"mfm 16 neighbours: v_rms/c_s(1) {at16[-1]:.3g}, max to 0.8 {max(at16[:9]):.3g}")
-    assert max(at16[:9]) < 1e-4 and at16[-1] > 3e-4
+    at16 = mfm_vrms_series(None, 1.5)
+    print(f"mfm 16 neighbours: max v_rms/c_s to 0.8 {max(at16[:9]):.3g}, over 1.1-1.5 "
+          f"{max(at16[11:]):.3g}")
+    assert max(at16[:9]) < 1e-4 and max(at16[11:]) > 2e-3
 
 
 #: the ulp-perturbed starts of the round-off ensemble (studies/hydrostatic.py: perturb_ulp)
