@@ -64,7 +64,7 @@ def test_2d_two_meshes_agree():
     assert np.abs(pb).max() > 1e-5                       # the pulse is in the probed field
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_2d_default_geometry_converges():
     """The acoustic-contact problem's default pulse (w = 0.04 at distance 0.2, t = 0.2): meshes
     96 and 192 agree to 0.94% (at w = 0.03 only to 2.0%, which is why the default is 0.04)."""

@@ -89,7 +89,7 @@ def test_1d_background_subtraction_n200():
     assert m["l2_dp"] < s["l2_dp"]
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_1d_best_scheme_within_2_percent_n400():
     prob = problems.get("acoustic_contact", dim=1, n=400, contrast=4.0, t_end=0.75)
     res = hydro.run(prob, scheme="efg", progress=False, av=False)

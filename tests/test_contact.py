@@ -17,6 +17,7 @@ import csv
 import functools
 
 import pytest
+import tiers
 import readme_tables as readme
 
 from meshless import problems
@@ -57,7 +58,7 @@ def test_contact_blip_disph_vs_ssph_1d():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("contrast", [4, 10])
-@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("scheme", tiers.full(SCHEMES, "efg"))
 def test_blip_readme_numbers(scheme, contrast):
     """README 1D blips (measured ssph 0.510 / 0.691, ssph-ac 0.069 / 0.112, disph 0.088 /
     0.490, ydisph 0.101 / 0.532, ve 0.739 / 1.664 at contrast 4 / 10)."""
@@ -91,7 +92,8 @@ def test_square_disph_vs_ssph():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", ["ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"])
+@pytest.mark.parametrize("scheme", tiers.full(
+    ["ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"], "ydisph"))
 def test_square_readme_numbers(scheme):
     """README square shape errors at t = 2 (measured at the defaults: ssph-ac 0.378, ydisph
     0.0328, ve 0.277, spsph 0.191, mfm 0.271, efg 0)."""

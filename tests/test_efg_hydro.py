@@ -296,7 +296,7 @@ def test_walls_hold_a_hydrostatic_column():
     assert l1 == pytest.approx(8.48e-3, rel=0.1)
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_air_on_water_ratio_10():
     # the floor: ratio 10 <= 2e-4 (disph 1.98e-4); measured 3.2e-5 (1196 steps: the
     # subzonal stiffness across the mass contrast sets the time step, scheme.py)
@@ -440,7 +440,7 @@ def test_strong_shock_400():
     assert l1 == pytest.approx(0.0332, rel=0.1)
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_sod_1d_order_200_to_1600():
     ns = np.array([200, 400, 800, 1600])
     l1 = np.array([sod_l1(int(n))[0] for n in ns])
@@ -529,7 +529,7 @@ def test_gresho_16():
     assert l1 == pytest.approx(0.188, rel=0.1)
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_gresho_order_16_24_32():
     # the floors (L1 at 32^2 <= 0.087, ssph's; order >= 1.0 over 16..32) are met with
     # hourglass=0: measured 0.113 / 0.0525 (order 1.11; 24^2: 0.065); the default k = 0.3 (kept

@@ -141,7 +141,7 @@ def test_circle_interface_orders():
     assert split[-1].errors["l2"] < 0.02 * plain[-1].errors["l2"]
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_circle_interface_order2_split():
     sizes = (16, 24, 32, 48)
     pb = CircleInterface(1.0, 10.0)

@@ -24,6 +24,7 @@ import json
 
 import numpy as np
 import pytest
+import tiers
 
 from meshless import study
 
@@ -105,7 +106,8 @@ def test_air_water_claim_as_measured():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", sorted(set(MEASURED) - {"ssph", "disph", "spsph", "mfm"}))
+@pytest.mark.parametrize("scheme", tiers.full(
+    sorted(set(MEASURED) - {"ssph", "disph", "spsph", "mfm"}), "efg"))
 def test_air_water_every_scheme(scheme):
     check(scheme)
 
@@ -157,7 +159,7 @@ def test_mfm_air_water_instability_is_the_neighbour_number():
 ULP_SEEDS = tuple(range(10))
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_air_water_classic_settings_upper_layer_unstable():
     """The classic settings (the engine defaults before issue 20; the library defaults, = the
     ``flow`` settings in 2D, are quiet): quiet until t ~ 0.55, then an instability seeded by
@@ -204,7 +206,7 @@ def test_air_water_classic_settings_upper_layer_unstable():
 SURFACE_SEEDS = (None, 0, 1, 2, 3, 4)
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_free_surface():
     """The stiffened-gas free surface at t = 1.
 

@@ -13,6 +13,7 @@
 """
 import numpy as np
 import pytest
+import tiers
 
 from meshless import problems
 from meshless.problems import kh
@@ -103,7 +104,7 @@ def test_ssph_suppression_at_contrast_2():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", sorted(set(C2_32) - {"ssph"}))
+@pytest.mark.parametrize("scheme", tiers.full(sorted(set(C2_32) - {"ssph"}), "efg"))
 def test_rate_and_gap_every_scheme_contrast_2(scheme):
     rate, gap = _case(scheme, 32, 2.0)
     assert rate == pytest.approx(C2_32[scheme][0], abs=RATE_TOL)
@@ -111,7 +112,7 @@ def test_rate_and_gap_every_scheme_contrast_2(scheme):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", ["disph", "ydisph"])
+@pytest.mark.parametrize("scheme", tiers.full(["disph", "ydisph"], "ydisph"))
 def test_disph_family_within_20_percent_at_contrast_2(scheme):
     """The issue's floor at the finer quick size (n = 48): the DISPH family within 20% of sigma
     (measured disph 0.918, ydisph 0.913)."""
@@ -148,7 +149,7 @@ def test_ssph_suppression_and_gap_at_contrast_10():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", sorted(set(C10_24) - {"ssph"}))
+@pytest.mark.parametrize("scheme", tiers.full(sorted(set(C10_24) - {"ssph"}), "ydisph"))
 def test_rate_and_gap_every_scheme_contrast_10(scheme):
     rate, gap = _case(scheme, 24, 10.0)
     assert rate == pytest.approx(C10_24[scheme][0], abs=RATE_TOL)

@@ -18,6 +18,7 @@ import json
 
 import numpy as np
 import pytest
+import tiers
 
 from meshless import study
 from meshless.problems import kh as kh_problem
@@ -68,7 +69,8 @@ def test_kh_disph_near_grid_ssph_lower():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", sorted(set(MEASURED_M1) - {"ssph", "disph"}))
+@pytest.mark.parametrize("scheme", tiers.full(
+    sorted(set(MEASURED_M1) - {"ssph", "disph"}), "efg", "ydisph"))
 def test_kh_every_scheme_pinned(scheme):
     r = kh_case(scheme)
     g = grid_M(1.0)
@@ -120,7 +122,7 @@ def _m_at(r, t):
     return m
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_kh_128_disph_near_grid_ssph_lower():
     """The issue's resolution, nothing passed (the library defaults; issue 20's "KH 128^2 disph
     M(1)/grid within 20%"): disph within 20% of the grid at t = 1, ssph measurably lower

@@ -215,7 +215,7 @@ def test_soundwave_orders_2d_slow_sph(scheme):
     assert qd == pytest.approx({"ssph": 1.41, "disph": 1.70}[scheme], abs=0.1)
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_soundwave_second_order_1d_fine():
     sizes = (256, 512, 1024)
     q = order(sizes, wave_errors("mfm", 1, sizes))
@@ -350,7 +350,7 @@ def test_noh_planar_energy_conserved_plateau_at_4():
     assert lf["dE"] > 1e-3 and lf["post_shock_rho"] < 3.99
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_noh_planar_plateau_converges_to_4():
     """n = 100, 200, 400 (cfl 0.3): plateau 4.00072, 3.99995, 3.99991 (within 0.2% of 4 at
     400, the issue's floor; the error falls 8x from 100 to 400, while 200 and 400 differ by less
@@ -419,7 +419,7 @@ def gresho_l1(n):
     return m["l1_vphi"], m["l1_vphi_particles"]
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_gresho_64():
     """Gresho vortex, 64^2, t = 1: binned L1(v_phi) below the issue's 0.020 (measured GRESHO[64];
     issue 7: 0.0257). Per particle (r < 0.5) it is 0.0276: above 0.020, and no limiter, face or
@@ -449,7 +449,7 @@ def test_gresho_order_64_128():
 GRESHO = {64: (0.01784, 0.02759), 128: (None, None)}
 
 
-@pytest.mark.slow
+@pytest.mark.full
 def test_kh_64_against_the_grid():
     """McNally KH, 64^2, t = 1.5: M / M_grid (pyro 192^2) >= 0.7 (measured 0.795; issue 7: 0.47;
     pyro itself at 64^2: 0.858). M(1.5) is past the linear phase but before the vortices merge;

@@ -14,6 +14,7 @@ import functools
 import json
 
 import pytest
+import tiers
 
 from meshless import study
 
@@ -128,7 +129,8 @@ def test_disc_break_up_ssph_mfm():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", sorted(set(MEASURED_L1) - {"ssph", "mfm"}))
+@pytest.mark.parametrize("scheme", tiers.full(
+    sorted(set(MEASURED_L1) - {"ssph", "mfm"}), "efg", "ydisph"))
 def test_gresho_every_scheme(scheme):
     check_gresho(scheme)
 

@@ -17,6 +17,7 @@ import csv
 
 import numpy as np
 import pytest
+import tiers
 import readme_tables as readme
 from sod_star import assert_star_within
 
@@ -144,7 +145,7 @@ SCHEMES = tuple(s for s in readme.table("Sod order") if s != "efg")
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("scheme", tiers.full(SCHEMES, "mfm", "ydisph"))
 def test_sod_readme_numbers(scheme):
     """README: L1(rho) at n = 800 and the order over 200..1600 (measured: L1 2.86e-3 ssph,
     3.14e-3 ssph-ac, 3.04e-3 disph, 2.68e-3 ydisph, 2.58e-3 ve; orders 0.99, 0.94, 0.99, 0.99,
