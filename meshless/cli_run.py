@@ -6,34 +6,16 @@ and writes ``final`` and ``snapshot_XXX`` files with :func:`meshless.io.save_sna
 """
 from __future__ import annotations
 
-import os
 import pathlib
 import sys
 
 import numpy as np
 
-from meshless import hydro, problems
+from meshless import hydro, problems, study
 from meshless import io as _io
 from meshless.hydro.state import PUBLIC
 
-__all__ = ["run_command", "writable_dir"]
-
-
-def writable_dir(path) -> str | None:
-    """Create ``path`` (and parents) and check that a file can be written in it, before any work.
-
-    Returns None when it can, else a one-line reason (a run that cannot save its result must
-    say so before computing it).
-    """
-    path = pathlib.Path(path)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".meshless-write-test-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        return f"cannot write there ({exc.strerror or exc}); choose a writable folder"
-    return None
+__all__ = ["run_command"]
 
 
 def run_command(args) -> int:
@@ -61,9 +43,10 @@ def run_command(args) -> int:
         except ImportError as exc:
             print(f"meshless run: error: --format h5: {exc}", file=sys.stderr)
             return 2
-    err = writable_dir(out)
-    if err:
-        print(f"meshless run: error: --out {out}: {err}", file=sys.stderr)
+    try:
+        study.check_writable(out, "run folder (--out)")
+    except ValueError as exc:
+        print(f"meshless run: error: {exc}", file=sys.stderr)
         return 2
     ext = ".h5" if fmt == "h5" else ".npz"
     stale = sorted(p.name for p in out.glob("snapshot_*")

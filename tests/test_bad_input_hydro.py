@@ -129,7 +129,8 @@ def test_cli_unwritable_out_fails_before_computing(tmp_path):
         r = _cli("run", "sod", "--scheme", "ssph", "--n", "100", "--t-end", "10", "--out", out,
                  cwd=tmp_path)
         assert r.returncode == 2, r.stderr
-        assert "cannot write there" in r.stderr and "Traceback" not in r.stderr
+        assert "cannot write the run folder (--out)" in r.stderr and out in r.stderr
+        assert "Traceback" not in r.stderr
         assert "steps to t" not in r.stdout   # nothing was computed (t_end = 10 would take long)
 
 
