@@ -210,6 +210,13 @@ CASES["square48-ssph"] = ("full", "test_mfm.py::test_square_against_ssph[48]", s
 CASES["noh2d-efg"] = ("full", "test_noh.py::test_noh_2d_cylindrical[efg]", noh2d, ("efg",))
 for _s in ("mfm", "spsph", "ssph-ac", "ve", "ydisph", "efg"):
     CASES[f"kh128-{_s}"] = ("full", f"test_kh_study.py::test_kh_128_every_scheme_pinned[{_s}]", kh, (_s, 128))
+#: the cases issue 21's CI budget moved from slow to full (tests/tiers.py); the records of
+#: docs/audit/roundoff-2026-12-20.jsonl keep the tier they were measured in
+MOVED_TO_FULL = {"kh48-efg", "kh48-ydisph", "surface-disph", "surface-spsph",
+                 "square-ydisph", "gresho-efg", "gresho-ydisph", "strong400-mfm-8", "kh128-ssph",
+                 "kh128-disph"}
+for _name in MOVED_TO_FULL & set(CASES):
+    CASES[_name] = ("full",) + CASES[_name][1:]
 
 
 def run(names, seeds, out):

@@ -57,8 +57,9 @@ def test_contact_blip_disph_vs_ssph_1d():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("contrast", [4, 10])
-@pytest.mark.parametrize("scheme", tiers.full(SCHEMES, "efg"))
+@pytest.mark.parametrize("scheme,contrast", [
+    pytest.param(s, c, marks=pytest.mark.full) if s == "efg" or (s, c) == ("ydisph", 10) else (s, c)
+    for s in SCHEMES for c in (4, 10)])
 def test_blip_readme_numbers(scheme, contrast):
     """README 1D blips (measured ssph 0.510 / 0.691, ssph-ac 0.069 / 0.112, disph 0.088 /
     0.490, ydisph 0.101 / 0.532, ve 0.739 / 1.664 at contrast 4 / 10)."""

@@ -312,7 +312,8 @@ def test_strong_shock_no_density_spike_n200(ngb):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("ngb,l1", [(4, 0.0501), (5, 0.0533), (8, 0.0890), (10, 0.0999)])
+@pytest.mark.parametrize("ngb,l1", [(4, 0.0501)] + [pytest.param(*c, marks=pytest.mark.full)
+                                     for c in [(5, 0.0533), (8, 0.0890), (10, 0.0999)]])
 def test_strong_shock_n400(ngb, l1):
     m = measure("strong_shock", "mfm", neighbours=ngb, n=400)
     assert m["rho_max"] < 1.5 * 6.0

@@ -249,6 +249,8 @@ def test_sod_2d_tube_with_periodic_cross_section(scheme):
 
 #: Toro test 3 (n = 400) L1(rho) at the engine's defaults, measured (shocks/strong.csv)
 STRONG_SCHEMES = ("ssph", "ssph-ac", "disph", "ydisph", "ve", "spsph")
+#: ydisph's runs take 10-17 s each: its default and 4 neighbours stay in CI, the rest are `full`
+STRONG_FULL = {("ydisph", 5), ("ydisph", 8), ("ydisph", 10)}
 
 
 def strong(scheme, n, neighbours, kernel=None):
@@ -298,8 +300,9 @@ def test_strong_shock_no_density_spike(scheme):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("neighbours", [None, 4, 5, 8, 10])
-@pytest.mark.parametrize("scheme", STRONG_SCHEMES)
+@pytest.mark.parametrize("scheme,neighbours", [
+    pytest.param(s, k, marks=pytest.mark.full) if (s, k) in STRONG_FULL else (s, k)
+    for s in STRONG_SCHEMES for k in (None, 4, 5, 8, 10)])
 def test_strong_shock_no_density_spike_n400(scheme, neighbours):
     """None: the library default (quintic, 6 neighbours; ve: cubic, 8); the others the cubic."""
     l1 = _spike_check(scheme, 400, neighbours, None if neighbours is None else "cubic")
