@@ -114,7 +114,11 @@ def test_kh_study_quick_end_to_end(tmp_path, monkeypatch):
 #: measured M(t = 1) at 128^2, flow settings = the 2D defaults (run_case at n = 128 to t = 1.5;
 #: docs/studies-2d.md)
 MEASURED_M1_128 = {"ssph": 0.05147, "ssph-ac": 0.0501, "disph": 0.05382, "ydisph": 0.05361,
-                   "ve": 0.05353, "spsph": 0.05382, "mfm": 0.04859, "efg": 0.01466}
+                   "ve": 0.05353, "spsph": 0.05382, "mfm": 0.04859, "efg": 0.03925}
+# efg 0.01466 (0.311 x grid, broke down at t = 1.085) -> 0.03925 (0.832, runs), re-measured
+# 2026-12-21 in the full tier after issue 19's subzonal pressures and limited viscosity: the
+# pin had not been re-run since; the "efg < 0.5 x grid" bound it carried became false and is
+# replaced by the 20% every other scheme meets
 
 
 def _m_at(r, t):
@@ -145,9 +149,6 @@ def test_kh_128_every_scheme_pinned(scheme):
     g = grid_M(1.0)
     M1 = _m_at(r, 1.0)
     print(f"KH 128^2 {scheme}: status {r['status']}, M(1) {M1:.5f}, ratio {M1 / g:.3f}")
-    assert r["status"] == "ok"                     # efg breaks down later, at t = 1.085
+    assert r["status"] == "ok"
     assert M1 == pytest.approx(MEASURED_M1_128[scheme], rel=0.1)
-    if scheme != "efg":                            # every particle scheme within 20% at 128^2
-        assert abs(M1 / g - 1.0) < 0.2
-    else:
-        assert M1 / g < 0.5
+    assert abs(M1 / g - 1.0) < 0.2                 # every scheme within 20% at 128^2

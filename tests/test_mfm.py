@@ -287,14 +287,19 @@ def test_contact_blip_entropic_switch():
 
 
 @pytest.mark.parametrize("n,mfm_below", [pytest.param(24, False, marks=pytest.mark.slow),
-                                         pytest.param(48, True, marks=pytest.mark.full)])
+                                         pytest.param(48, False, marks=pytest.mark.full)])
 def test_square_against_ssph(n, mfm_below):
     """Measured shape errors at t = 2: n = 24 ssph 0.227, mfm 0.271; n = 48 ssph 0.167,
-    mfm 0.153 (mfm's error falls faster with resolution)."""
+    mfm 0.153 at the classic SPH settings. At the 2D defaults of issue 20 (quintic, 40, the
+    switch) ssph is 0.215 at 24 and 0.1296 at 48 (re-measured 2026-12-21 in the full tier,
+    which had not run since): mfm (0.1518 at 48) is no longer below ssph at 48, though its
+    error still falls faster (24 -> 48: 1.79x against 1.66x); pinned at 48 as measured."""
     s = measure("square", "ssph", 2.0, n=n)["shape_error"]
     f = measure("square", "mfm", 2.0, n=n)["shape_error"]
     print(f"square n={n} t=2: ssph {s:.4f}, mfm {f:.4f}")
     assert (f < s) == mfm_below
+    if n == 48:
+        assert s == pytest.approx(0.1296, rel=0.1) and f == pytest.approx(0.1518, rel=0.1)
 
 
 def test_strong_shock_default():
@@ -435,8 +440,9 @@ def test_gresho_64():
 
 @pytest.mark.full
 def test_gresho_order_64_128():
-    """The order of L1(v_phi) between 64^2 and 128^2 (measured GRESHO; issue 7: 0.46 binned,
-    0.51 per particle). The issue's floor 1.2 is NOT met (docs/methods/mfm.md sect. 5): pinned."""
+    """The order of L1(v_phi) between 64^2 and 128^2 (measured GRESHO, 2026-12-21: 1.26 binned,
+    0.43 per particle; issue 7: 0.46 binned, 0.51 per particle). The issue's floor (>= 1.2 over
+    all particles) is NOT met per particle, met binned (docs/methods/mfm.md sect. 5): pinned."""
     b64, p64 = gresho_l1(64)
     b128, p128 = gresho_l1(128)
     qb, qp = np.log2(b64 / b128), np.log2(p64 / p128)
@@ -447,7 +453,7 @@ def test_gresho_order_64_128():
 
 
 #: measured (binned, per particle) L1(v_phi) at t = 1 with the defaults
-GRESHO = {64: (0.01784, 0.02759), 128: (None, None)}
+GRESHO = {64: (0.01784, 0.02759), 128: (0.00747, 0.02042)}
 
 
 @pytest.mark.full
