@@ -99,26 +99,34 @@ def test_ydisph_relaxation_converges_to_fixed_point():
     assert it[0.3] > it[0.8]
 
 
-def test_ydisph_default_tol_halves_the_passes_within_the_discretisation_error():
-    """ydisph's default tol = 1e-6 (YDISPH docstring, docs/hydro.md "The tolerance"): on a Sod
-    tube (1D defaults) it needs at most 0.6 of the passes of tol = 1e-10 (measured on 720
-    particles to t = 0.2: 9.2 against 17.3), moves L1(rho) by less than 1e-5 of itself
-    (measured 5e-7) and the energy error not at all (it is the time integration's: the energy
-    identity holds at any iterate)."""
+def test_ydisph_tol_halves_the_passes_on_a_shock_but_not_below_a_sound_wave():
+    """ydisph's tol (YDISPH docstring, docs/hydro.md "The tolerance"): on a Sod tube tol = 1e-6
+    needs at most 0.6 of the passes of the default 1e-10 (measured on 720 particles to t = 0.2:
+    9.2 against 17.3) and moves L1(rho) by less than 1e-5 of itself (measured 5e-7), the energy
+    error not at all (the energy identity holds at any iterate); but the sound wave of relative
+    amplitude 1e-6 sees the algebraic error: its 2D order moves by more than 0.2 at 1e-6
+    (measured 1.295 -> 1.718) and by less than 0.01 at 1e-8 (1.2946), which is why the default
+    is 1e-10."""
     from meshless import problems
+    from meshless.hydro.scheme import make
+    from meshless.testing import conformance
     prob = problems.get("sod", n=180)
     sims = {tol: Simulation(prob, "ydisph", **({} if tol is None else {"tol": tol}))
-            for tol in (None, 1e-10)}
+            for tol in (None, 1e-6)}
     for sim in sims.values():
         sim.advance_to(0.1)
     its = {k: float(np.mean(sim.log["iterations"])) for k, sim in sims.items()}
     l1 = {k: prob.errors(sim.output_state(), t=sim.t)["rho"] for k, sim in sims.items()}
     dE = {k: abs(sim.log["energy"][-1] / sim.log["energy"][0] - 1.0) for k, sim in sims.items()}
     print(f"ydisph Sod n=180 t=0.1: iterations {its}, L1(rho) {l1}, |dE|/E {dE}")
-    assert sims[None].scheme.params["tol"] == 1e-6
-    assert its[None] <= 0.6 * its[1e-10]
-    assert abs(l1[None] / l1[1e-10] - 1.0) < 1e-5
-    assert dE[None] == pytest.approx(dE[1e-10], rel=1e-3)
+    assert sims[None].scheme.params["tol"] == 1e-10
+    assert its[1e-6] <= 0.6 * its[None]
+    assert abs(l1[1e-6] / l1[None] - 1.0) < 1e-5
+    assert dE[1e-6] == pytest.approx(dE[None], rel=1e-3)
+    q = {tol: conformance(make("ydisph", tol=tol), properties=["soundwave_2d"])["soundwave_2d"].measured
+         for tol in (1e-10, 1e-8, 1e-6)}
+    print(f"ydisph 2D sound-wave order by tol: {q}")
+    assert abs(q[1e-8] - q[1e-10]) < 0.01 and abs(q[1e-6] - q[1e-10]) > 0.2
 
 
 @pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])

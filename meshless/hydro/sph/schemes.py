@@ -259,7 +259,7 @@ class YDISPH(ZYScheme):
     Parameters: ``alpha`` (default 0.5: the largest alpha of the measured grid 1, 0.7, 0.5, ...,
     0.05 whose Toro test 3 has no density above 1.5x the exact maximum at 4, 5, 8 and 10
     neighbours, docs/hydro.md "Strong shocks"; None -> 1/gamma, Hopkins 2013 pressure-entropy), ``relax``
-    (w; default None: 2 / (1 + alpha), see below), ``tol`` (1e-6, below), ``max_iter`` (500).
+    (w; default None: 2 / (1 + alpha), see below), ``tol`` (1e-10, below), ``max_iter`` (500).
 
     Linearised about the fixed point (in ln Z), a mode with kernel response kappa shrinks by
     1 - w s per iteration, s = alpha + kappa (1 - alpha).  The kernels' Fourier transforms are
@@ -271,16 +271,18 @@ class YDISPH(ZYScheme):
     alpha -> 0 approaches the implicit volume element and the iteration count measures its
     conditioning.  alpha = 1 gives w = 1 and Z = E: DISPH, bitwise.
 
-    ``tol`` = 1e-6 (1e-10 until 2026-12-21): the total energy is conserved at any iterate
-    (docs/hydro.md "Exact conservation"), so the tolerance only sets how closely y obeys
-    y = p^alpha; at 1e-6 that algebraic error is three or more orders below the discretisation
-    error of every measured flow (Sod 720 L1(rho) moves by 5e-7 of itself, KH 32^2 M(1) by 2e-8,
-    Gresho 32^2 L1 by 4e-5) for about half the passes (docs/hydro.md "ydisph's relaxation").
+    ``tol`` = 1e-10: the total energy is conserved at any iterate (docs/hydro.md "Exact
+    conservation"), so the tolerance only sets how closely y obeys y = p^alpha, and the error
+    that matters is tol against the smallest relative perturbation a run resolves.  For shocks
+    and vortices (>= 1e-3) tol = 1e-6 halves the passes and moves the measured errors by
+    <= 4e-5 of themselves; the linear sound wave of relative amplitude 1e-6 needs 1e-8 or
+    less (its 2D order 1.29 becomes 1.72 at 1e-6), hence the default (docs/hydro.md "The
+    tolerance").
     """
 
     name = "ydisph"
     claims = ZYScheme.claims | {"contact", "engines"}
-    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-6, "max_iter": 500}
+    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-10, "max_iter": 500}
     zmode = Z_RELAX
     zkind = flavour.Z_THERMAL        # E = (gamma - 1) m u
 
@@ -302,7 +304,7 @@ class YDISPH(ZYScheme):
                              f"2 / (1 + alpha) = {2.0 / (1.0 + self.alpha):.4g})")
         check_maxiter(self.params["max_iter"], "ydisph max_iter")
         if not 0.0 < float(self.params["tol"]) < 1.0:
-            raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-6")
+            raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-10")
         if "ydisph_ratio" not in sim.state.extra:
             sim.state.extra["ydisph_ratio"] = np.ones(sim.state.n)
         else:
