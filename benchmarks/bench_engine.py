@@ -131,7 +131,9 @@ def main(argv=None):
           f"{_stats(100 * share, lambda v: f'{v:.2f}%')} of the run; floor 10%")
     if args.kh:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-        print("KH McNally 128^2 to t = 1.5 (compiled driver, all threads):")
+        from meshless.hydro.pairkernels import PARALLEL_MIN
+        print(f"KH McNally 128^2 to t = 1.5 (compiled driver; 16384 particles, below "
+              f"PARALLEL_MIN = {PARALLEL_MIN}, so one thread each):")
         res = kh()
         base = res["ssph"][0]
         for s, (w, c, st) in res.items():
