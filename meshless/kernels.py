@@ -352,6 +352,10 @@ def name_of(kernel, dim=None) -> str:
 # every numba cache folder of the meshless package whose stamp differs deletes the cache files
 # (*.nbi, *.nbc) of the other modules there, then writes the new stamp. The next call of a
 # dependent recompiles it once. Set MESHLESS_NUMBA_CACHE_CHECK=0 to skip the check.
+# The same holds between any two modules (the compiled driver in hydro/steploop.py holds the code
+# of hydro/sph/flavour.py, hydro/stages.py, ...: editing flavour.py alone left the driver running
+# the old evaluation while the Python step ran the new one), so the stamp also covers the text
+# of every other module of the package that defines numba functions (:func:`package_numba_digest`).
 
 _STAMP = "meshless-kernels-numba.sha1"
 
@@ -400,6 +404,28 @@ def _cache_dirs(py_file):
     return out
 
 
+def package_numba_digest(package_dir=None, own="kernels") -> str:
+    """sha1 of :func:`numba_source_hash` and of the text of every other module under
+    ``package_dir`` (default: the meshless package) that mentions ``njit``: any edit of a
+    module with compiled code changes it (a stale dependent cache is then cleared)."""
+    import hashlib
+    import pathlib
+
+    root = pathlib.Path(package_dir or pathlib.Path(__file__).resolve().parent)
+    h = hashlib.sha1(numba_source_hash().encode())
+    for p in sorted(root.rglob("*.py")):
+        if p.parent == root and p.stem == own:
+            continue
+        try:
+            text = p.read_bytes()
+        except OSError:
+            continue
+        if b"njit" in text:
+            h.update(str(p.relative_to(root)).encode())
+            h.update(text)
+    return h.hexdigest()
+
+
 def clear_stale_dependent_caches(package_dir=None, own="kernels"):
     """Delete the numba cache files of the modules under ``package_dir`` (default: the meshless
     package) that were compiled against other kernel sources than the current ones.
@@ -412,7 +438,7 @@ def clear_stale_dependent_caches(package_dir=None, own="kernels"):
     if os.environ.get("MESHLESS_NUMBA_CACHE_CHECK", "1") == "0":
         return []
     root = pathlib.Path(package_dir or pathlib.Path(__file__).resolve().parent)
-    digest = numba_source_hash()
+    digest = package_numba_digest(root, own)
     removed = []
     for src_dir in sorted({p.parent for p in root.rglob("*.py")}):
         stems = {p.stem for p in src_dir.glob("*.py")} - ({own} if src_dir == root else set())

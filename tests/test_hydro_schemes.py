@@ -101,12 +101,13 @@ def test_ydisph_relaxation_converges_to_fixed_point():
 
 def test_ydisph_tol_halves_the_passes_on_a_shock_but_not_below_a_sound_wave():
     """ydisph's tol (YDISPH docstring, docs/hydro.md "The tolerance"): on a Sod tube tol = 1e-6
-    needs at most 0.6 of the passes of the default 1e-10 (measured on 720 particles to t = 0.2:
-    9.2 against 17.3) and moves L1(rho) by less than 1e-5 of itself (measured 5e-7), the energy
-    error not at all (the energy identity holds at any iterate); but the sound wave of relative
-    amplitude 1e-6 sees the algebraic error: its 2D order moves by more than 0.2 at 1e-6
-    (measured 1.295 -> 1.718) and by less than 0.01 at 1e-8 (1.2946), which is why the default
-    is 1e-10."""
+    needs at most 0.65 of the passes of the default 1e-10 (with the Chebyshev default, n = 180
+    to t = 0.1: 7.30 against 12.56; plain relaxation on 720 particles: 9.2 against 17.3) and
+    moves L1(rho) by less than 1e-5 of itself (measured 3e-7), the energy error not at all (the
+    energy identity holds at any iterate); but the sound wave of relative amplitude 1e-6 sees
+    the algebraic error: its 2D order moves by more than 0.1 at 1e-6 (measured 1.295 -> 1.525
+    with Chebyshev, -> 1.718 plain) and by less than 0.01 at 1e-8 (1.2952), which is why the
+    default is 1e-10."""
     from meshless import problems
     from meshless.hydro.scheme import make
     from meshless.testing import conformance
@@ -120,13 +121,41 @@ def test_ydisph_tol_halves_the_passes_on_a_shock_but_not_below_a_sound_wave():
     dE = {k: abs(sim.log["energy"][-1] / sim.log["energy"][0] - 1.0) for k, sim in sims.items()}
     print(f"ydisph Sod n=180 t=0.1: iterations {its}, L1(rho) {l1}, |dE|/E {dE}")
     assert sims[None].scheme.params["tol"] == 1e-10
-    assert its[1e-6] <= 0.6 * its[None]
+    assert its[1e-6] <= 0.65 * its[None]
     assert abs(l1[1e-6] / l1[None] - 1.0) < 1e-5
     assert dE[1e-6] == pytest.approx(dE[None], rel=1e-3)
     q = {tol: conformance(make("ydisph", tol=tol), properties=["soundwave_2d"])["soundwave_2d"].measured
          for tol in (1e-10, 1e-8, 1e-6)}
     print(f"ydisph 2D sound-wave order by tol: {q}")
-    assert abs(q[1e-8] - q[1e-10]) < 0.01 and abs(q[1e-6] - q[1e-10]) > 0.2
+    assert abs(q[1e-8] - q[1e-10]) < 0.01 and abs(q[1e-6] - q[1e-10]) > 0.1
+
+
+@pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])
+def test_ydisph_chebyshev_fewer_passes_same_fixed_point(alpha):
+    """The Chebyshev semi-iteration (YDISPH docstring; Varga 1962 ch. 5) reaches the fixed
+    point of the plain optimal-step relaxation (Z to 1e-9 at tol 1e-12) in fewer passes, from a
+    cold start and warm-started along a Sod run (measured 720 particles: 17.30 -> 12.14 a step),
+    with the same L1(rho) to 1e-9; alpha = 1 stays plain (sigma = 0: DISPH bitwise, tested
+    above)."""
+    runs = {c: Simulation(random_problem(), "ydisph", neighbours=20, alpha=alpha, tol=1e-12,
+                          chebyshev=c) for c in (False, True)}
+    its = {c: r.last["iterations"] for c, r in runs.items()}
+    print(f"ydisph alpha={alpha} cold start: iterations plain {its[False]}, chebyshev {its[True]}")
+    assert its[True] < its[False]
+    assert np.allclose(runs[True].state.Z, runs[False].state.Z, rtol=1e-9, atol=0)
+    from meshless import problems
+    prob = problems.get("sod", n=180)
+    sod = {c: Simulation(prob, "ydisph", alpha=alpha, chebyshev=c) for c in (False, True)}
+    for sim in sod.values():
+        sim.advance_to(0.1)
+    warm = {c: float(np.mean(sim.log["iterations"])) for c, sim in sod.items()}
+    l1 = {c: prob.errors(sim.output_state(), t=sim.t)["rho"] for c, sim in sod.items()}
+    print(f"  Sod n=180 to t=0.1: iterations a step plain {warm[False]:.2f}, chebyshev "
+          f"{warm[True]:.2f}; L1(rho) {l1}")
+    assert warm[True] <= 0.9 * warm[False]
+    assert l1[True] == pytest.approx(l1[False], rel=1e-9)
+    with pytest.raises(ValueError, match=r"chebyshev='yes' must be True or False"):
+        Simulation(random_problem(), "ydisph", neighbours=20, chebyshev="yes")
 
 
 @pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])

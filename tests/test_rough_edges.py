@@ -158,6 +158,54 @@ def test_numba_cache_follows_the_kernel_sources(tmp_path):
     assert run(env_check="0") == pytest.approx(1.5, rel=1e-15)
 
 
+MID = """
+from numba import njit
+from pkg import kernels  # noqa: F401  (the freshness check runs at its import)
+
+@njit(cache=True)
+def constant():
+    return 2.0
+"""
+TOP = """
+from numba import njit
+from pkg import mid
+
+@njit(cache=True)
+def twice():
+    return 2.0 * mid.constant()
+
+print(repr(twice()))
+"""
+
+
+def test_numba_cache_follows_any_compiled_module(tmp_path):
+    """The same staleness one level up, found 2026-12-21: the compiled driver (steploop) held
+    the flavour's evaluation (flavour.py) from its cache after flavour.py was edited, so the
+    compiled and the Python engine ran different physics. The stamp now covers every module
+    with numba code: editing mid.py makes top.py recompile."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    shutil.copy(REPO / "meshless" / "kernels.py", pkg / "kernels.py")
+    (pkg / "mid.py").write_text(MID)
+    (pkg / "top.py").write_text(TOP)
+
+    def run(env_check="1"):
+        env = {"PYTHONPATH": str(tmp_path), "MESHLESS_NUMBA_CACHE_CHECK": env_check,
+               "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+        r = subprocess.run([sys.executable, "-c", "import pkg.top"], capture_output=True,
+                           text=True, env=env, timeout=300)
+        assert r.returncode == 0, r.stderr
+        return float(r.stdout.strip().splitlines()[-1])
+
+    assert run() == 4.0
+    assert list((pkg / "__pycache__").glob("top.twice-*.nbi"))          # cached
+    (pkg / "mid.py").write_text(MID.replace("return 2.0", "return 3.0"))
+    assert run() == 6.0                                                  # recompiled
+    (pkg / "mid.py").write_text(MID)
+    assert run(env_check="0") == 6.0      # without the check the stale cache answers
+
+
 def test_clear_stale_dependent_caches_keeps_own_and_unrelated_files(tmp_path):
     root = tmp_path / "pkgx"
     (root / "sub" / "__pycache__").mkdir(parents=True)
@@ -176,7 +224,7 @@ def test_clear_stale_dependent_caches_keeps_own_and_unrelated_files(tmp_path):
     assert removed == {files["dep"], files["dep2"], files["sub"]}
     assert all(files[k].exists() for k in ("own", "pyc", "other"))
     stamp = root / "__pycache__" / kernels._STAMP
-    assert stamp.read_text().strip() == kernels.numba_source_hash()
+    assert stamp.read_text().strip() == kernels.package_numba_digest(root)
     files["dep"].write_text("x")                                    # fresh stamp: kept
     assert kernels.clear_stale_dependent_caches(root) == []
     stamp.write_text("old\n")

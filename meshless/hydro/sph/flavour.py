@@ -94,13 +94,14 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
     else:
         Z[:] = Zin
     if zmode == Z_RELAX:
-        a, w, tol, kmax = relax[0], relax[1], relax[2], int(relax[3])
+        a, w, tol, kmax, sig = relax[0], relax[1], relax[2], int(relax[3]), relax[4]
         E[:] = Z
         for i in range(n):
             Z[i] = E[i] * ratio[i]
         res = np.inf
         k = 0
         converged = False
+        om = 1.0                            # the Chebyshev weight omega_k (1: plain Richardson)
         for k in range(1, kmax + 1):
             _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, 0, y, dy, yt, dyts, divv,
                      curl, ym, dwp[:0])
@@ -111,10 +112,13 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
                     g = E[i]
                 else:
                     g = E[i] ** a * (Z[i] / y[i]) ** (1.0 - a)
-                zn = (1.0 - w) * Z[i] + w * g
-                if not zn > 0.0:            # over-relaxation (w > 1) overshot zero: plain step
-                    zn = g
-                r = abs(zn - Z[i]) / Z[i]
+                zr = (1.0 - w) * Z[i] + w * g      # the Richardson step
+                if not zr > 0.0:            # over-relaxation (w > 1) overshot zero: plain step
+                    zr = g
+                r = abs(zr - Z[i]) / Z[i]
+                zn = zr if om == 1.0 else om * zr + (1.0 - om) * ym[i]
+                if not zn > 0.0:            # the Chebyshev step overshot zero: Richardson's
+                    zn = zr
                 if not np.isfinite(r):
                     finite = False
                 elif r > res:
@@ -126,6 +130,9 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
             if res < tol:
                 converged = True
                 break
+            if sig > 0.0:                   # Chebyshev semi-iteration: keep Z^k as Z^(k-1)
+                ym[:] = Z
+                om = 2.0 / (2.0 - sig * sig) if k == 1 else 4.0 / (4.0 - sig * sig * om)
             Z[:] = dy
         stats[0] = k
         stats[1] = res

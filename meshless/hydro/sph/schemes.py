@@ -71,8 +71,8 @@ class ZYScheme(Scheme):
         return np.zeros(1)
 
     def relax_params(self):
-        """(alpha, w, tol, max_iter) of the ``Z_RELAX`` relaxation (unused otherwise)."""
-        return np.zeros(4)
+        """(alpha, w, tol, max_iter, sigma) of the ``Z_RELAX`` relaxation (unused otherwise)."""
+        return np.zeros(5)
 
     def weights(self, sim, u):
         """Z_i of every particle at the internal energies ``u`` (by the weight hook :attr:`zkind`)."""
@@ -271,6 +271,17 @@ class YDISPH(ZYScheme):
     alpha -> 0 approaches the implicit volume element and the iteration count measures its
     conditioning.  alpha = 1 gives w = 1 and Z = E: DISPH, bitwise.
 
+    ``chebyshev`` (default True, used with ``relax=None``): the Chebyshev semi-iteration
+    over the same spectrum (Varga, Matrix Iterative Analysis, 1962, ch. 5): with Z_R^{k+1} the
+    Richardson iterate above, Z^{k+1} = omega_{k+1} Z_R^{k+1} + (1 - omega_{k+1}) Z^{k-1},
+    omega_1 = 1, omega_2 = 2 / (2 - sigma^2), omega_{k+1} = 4 / (4 - sigma^2 omega_k), with
+    sigma = (1 - alpha) / (1 + alpha) the Richardson contraction; linearised, the error then
+    shrinks by sigma / (1 + sqrt(1 - sigma^2)) per iteration (0.17 at alpha = 0.5, against
+    1/3).  The stopping test is still the Richardson step max_i |Z_R^{k+1} - Z^k| / Z^k < tol
+    and the fixed point is the same (measured: 22-30% fewer passes on Sod, KH and Gresho,
+    docs/hydro.md "ydisph's relaxation"); an iterate that would not be positive takes the
+    Richardson step.  alpha = 1 gives sigma = 0: plain, DISPH bitwise.
+
     ``tol`` = 1e-10: the total energy is conserved at any iterate (docs/hydro.md "Exact
     conservation"), so the tolerance only sets how closely y obeys y = p^alpha, and the error
     that matters is tol against the smallest relative perturbation a run resolves.  For shocks
@@ -282,7 +293,7 @@ class YDISPH(ZYScheme):
 
     name = "ydisph"
     claims = ZYScheme.claims | {"contact", "engines"}
-    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-10, "max_iter": 500}
+    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-10, "max_iter": 500, "chebyshev": True}
     zmode = Z_RELAX
     zkind = flavour.Z_THERMAL        # E = (gamma - 1) m u
 
@@ -302,6 +313,11 @@ class YDISPH(ZYScheme):
         if not 0.0 < self.relax < 2.0:
             raise ValueError(f"ydisph relax={w!r} must be in (0, 2) (None: the optimal "
                              f"2 / (1 + alpha) = {2.0 / (1.0 + self.alpha):.4g})")
+        cheb = self.params["chebyshev"]
+        if not isinstance(cheb, (bool, np.bool_)):
+            raise ValueError(f"ydisph chebyshev={cheb!r} must be True or False")
+        # Chebyshev semi-iteration needs the optimal step's spectrum bound: with relax=None
+        self.sigma = (1.0 - self.alpha) / (1.0 + self.alpha) if (cheb and w is None) else 0.0
         check_maxiter(self.params["max_iter"], "ydisph max_iter")
         if not 0.0 < float(self.params["tol"]) < 1.0:
             raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-10")
@@ -313,7 +329,7 @@ class YDISPH(ZYScheme):
 
     def relax_params(self):
         return np.array([self.alpha, self.relax, float(self.params["tol"]),
-                         float(int(self.params["max_iter"]))])
+                         float(int(self.params["max_iter"])), self.sigma])
 
     def inputs(self, sim, u, V):
         none = np.empty(0)
