@@ -1,0 +1,55 @@
+"""ydisph's relaxation: passes a step and what the result moves, by tolerance and by the
+Chebyshev acceleration (docs/hydro.md "ydisph's relaxation", "The tolerance").
+
+    NUMBA_NUM_THREADS=1 python tests/ydisph_relaxation_sweep.py [runs|soundwave]
+
+``runs``: Sod (720 particles, t = 0.2), KH 32^2 and Gresho 32^2 (t = 1) at (tol, chebyshev) in
+(1e-10, False), (1e-10, True), (1e-6, False): mean passes a step, the error measure, the energy
+error, CPU s. ``soundwave``: the conformance suite's 1D and 2D sound-wave orders at tol 1e-10 ..
+1e-6 (the wave's relative amplitude is 1e-6). Not collected by pytest.
+"""
+import sys
+import time
+
+import numpy as np
+
+from meshless import problems
+from meshless.hydro.integrate import Simulation
+
+SETTINGS = ((1e-10, False), (1e-10, True), (1e-6, False))
+
+
+def runs():
+    for case, t_end in (("sod", 0.2), ("kh", 1.0), ("gresho", 1.0)):
+        prob = problems.get(case, n=360) if case == "sod" else problems.get(case, n=32)
+        for tol, cheb in SETTINGS:
+            sim = Simulation(prob, "ydisph", tol=tol, chebyshev=cheb)
+            t0 = time.process_time()
+            sim.advance_to(t_end)
+            cpu = time.process_time() - t0
+            st = sim.output_state()
+            if case == "sod":
+                q = ("L1(rho)", prob.errors(st, t=t_end)["rho"])
+            elif case == "kh":
+                q = ("M(1)", prob.metrics["mode"](prob, st, 1.0)["M"])
+            else:
+                q = ("L1(v_phi)", prob.measure(st)["l1_vphi"])
+            E = sim.log["energy"]
+            print(f"{case:7s} tol {tol:.0e} chebyshev {cheb!s:5s}: passes a step "
+                  f"{np.mean(sim.log['iterations']):6.2f}, {q[0]} {q[1]:.10g}, "
+                  f"|dE|/E {abs(E[-1] / E[0] - 1):.3e}, {cpu:.1f} CPU s", flush=True)
+
+
+def soundwave():
+    from meshless.hydro.scheme import make
+    from meshless.testing import conformance
+    for tol in (1e-10, 1e-9, 1e-8, 1e-7, 1e-6):
+        t = conformance(make("ydisph", tol=tol), properties=["soundwave_1d", "soundwave_2d"])
+        print(f"tol {tol:.0e}: sound-wave order 1D {t['soundwave_1d'].measured:.4f}, "
+              f"2D {t['soundwave_2d'].measured:.4f}", flush=True)
+
+
+if __name__ == "__main__":
+    what = sys.argv[1:] or ["runs", "soundwave"]
+    for w in what:
+        {"runs": runs, "soundwave": soundwave}[w]()
