@@ -128,6 +128,17 @@ print(repr(norm_at_zero()))
 '''
 
 
+def _import_printing(tmp_path, module, env_check="1"):
+    """Import ``pkg.<module>`` in a fresh interpreter (the numba cache check on or off) and
+    return the last number it prints."""
+    env = {"PYTHONPATH": str(tmp_path), "MESHLESS_NUMBA_CACHE_CHECK": env_check,
+           "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    r = subprocess.run([sys.executable, "-c", f"import pkg.{module}"], capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return float(r.stdout.strip().splitlines()[-1])
+
+
 def test_numba_cache_follows_the_kernel_sources(tmp_path):
     """A dependent's numba cache holds the kernel code it was compiled with: editing
     kernels.py must not leave it running the old kernels (it did, silently)."""
@@ -138,12 +149,7 @@ def test_numba_cache_follows_the_kernel_sources(tmp_path):
     (pkg / "dep.py").write_text(DEP)
 
     def run(env_check="1"):
-        env = {"PYTHONPATH": str(tmp_path), "MESHLESS_NUMBA_CACHE_CHECK": env_check,
-               "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
-        r = subprocess.run([sys.executable, "-c", "import pkg.dep"], capture_output=True,
-                           text=True, env=env, timeout=300)
-        assert r.returncode == 0, r.stderr
-        return float(r.stdout.strip().splitlines()[-1])
+        return _import_printing(tmp_path, "dep", env_check)
 
     assert run() == pytest.approx(4.0 / 3.0, rel=1e-15)
     assert list((pkg / "__pycache__").glob("dep.norm_at_zero-*.nbi"))  # cached
@@ -191,12 +197,7 @@ def test_numba_cache_follows_any_compiled_module(tmp_path):
     (pkg / "top.py").write_text(TOP)
 
     def run(env_check="1"):
-        env = {"PYTHONPATH": str(tmp_path), "MESHLESS_NUMBA_CACHE_CHECK": env_check,
-               "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
-        r = subprocess.run([sys.executable, "-c", "import pkg.top"], capture_output=True,
-                           text=True, env=env, timeout=300)
-        assert r.returncode == 0, r.stderr
-        return float(r.stdout.strip().splitlines()[-1])
+        return _import_printing(tmp_path, "top", env_check)
 
     assert run() == 4.0
     assert list((pkg / "__pycache__").glob("top.twice-*.nbi"))          # cached
