@@ -53,9 +53,11 @@ first, to a ``concurrent.futures`` executor: a local ``ProcessPoolExecutor`` (de
 ``dask.distributed`` cluster at ``scheduler="tcp://HOST:PORT"`` (its workers must import
 ``meshless`` and read the study file at the same path), or ``scheduler="local:N"``, a
 ``LocalCluster`` of N single-threaded worker processes started for the study and closed after
-it. On dask a worker that dies loses only its running case, which the scheduler resubmits to
-another worker (distributed's ``allowed-failures``, default 3, bounds the resubmissions; a case
-that kills every worker it meets is recorded as failed); on the local pool a dying worker breaks
+it. Local workers (the pool's and ``local:N``'s) share the cores: each runs
+:func:`worker_threads` numba threads (one each for two workers on two cores). On dask a
+worker that dies loses only its running case, which the scheduler resubmits to another worker
+(distributed's ``allowed-failures``, default 3, bounds the resubmissions; a case that kills
+every worker it meets is recorded as failed); on the local pool a dying worker breaks
 the pool, and the cases it held are recorded as failed (a rerun retries them).
 :func:`study_status` (``meshless study NAME --status``) says which cases are done, failed or
 pending without running anything.
@@ -310,13 +312,17 @@ def _short(params, width=70):
     return s if len(s) <= width else s[:width - 3] + "..."
 
 
-def _execute(target, params):
+def _execute(target, params, threads=None):
     """Run one case (in a worker or in-process); never raises for a failing case.
 
-    ``target`` is a study file path (workers import it once) or the ``run_case`` callable.
-    Returns ``("ok", jsonable_result, seconds)`` or ``("error", traceback_text, seconds)``.
+    ``target`` is a study file path (workers import it once) or the ``run_case`` callable;
+    ``threads``: the numba threads of the case (:func:`worker_threads`; numba's count belongs
+    to the calling thread, so it is set where the case runs). Returns ``("ok",
+    jsonable_result, seconds)`` or ``("error", traceback_text, seconds)``.
     """
     t0 = time.perf_counter()
+    if threads is not None:
+        _set_threads(threads)
     try:
         run_case = _load_file(target).run_case if isinstance(target, str) else target
         result = run_case(dict(params))
@@ -389,6 +395,31 @@ def _import_plugins(modules):
             importlib.import_module(m)
         except Exception:   # noqa: BLE001 - the case then fails naming the unknown scheme
             pass
+
+
+def worker_threads(workers, cpus=None):
+    """numba threads for each of ``workers`` worker processes sharing ``cpus`` cores (default:
+    the cores this process may run on): ``max(1, cpus // workers)``.
+
+    Two workers on two cores that each start numba's two threads put four threads on two
+    cores; the parallel regions then wait for descheduled threads at their barriers. Measured
+    on the 2-core machine: an efg Sod (n = 800) and a ydisph sharp KH (24^2) run side by side
+    took 23.5 / 24.7 s with two threads each and 15.0 / 16.5 s with one (one thread also takes
+    the each-pair-once loops of :mod:`meshless.hydro.pairlist`).
+    """
+    if cpus is None:
+        try:
+            cpus = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):
+            cpus = os.cpu_count() or 1
+    return max(1, int(cpus) // max(1, int(workers)))
+
+
+def _set_threads(n):
+    """Cap this process's numba threads at ``n`` (a dask worker's set-up; returns the count)."""
+    import numba
+    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+    return numba.get_num_threads()
 
 
 def _worker_init(parent_pid, period=0.5, plugins=()):
@@ -763,7 +794,12 @@ def run_study(name_or_module, quick=True, workers=None, out=None, progress=True,
                 else mod.run_case
             executor, closer = _make_executor(n_workers, scheduler)
             try:
-                futures = {executor.submit(_execute, target, c): (c, h) for c, h in todo}
+                # local workers share this machine's cores; a remote cluster's are its own
+                threads = worker_threads(n_workers) if scheduler is None else (
+                    worker_threads(parse_scheduler(scheduler)[1])
+                    if parse_scheduler(scheduler)[0] == "local" else None)
+                futures = {executor.submit(_execute, target, c, threads): (c, h)
+                           for c, h in todo}
                 bar.draw(force=True)
                 pending = set(futures)
                 while pending:

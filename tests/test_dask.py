@@ -41,6 +41,18 @@ report = _c.report
 '''
 
 
+def test_local_cluster_workers_share_the_cores(tmp_path):
+    d = tmp_path / "studies"
+    d.mkdir()
+    (d / "threads.py").write_text(
+        "def cases(quick):\n    return [{'i': i} for i in range(2)]\n"
+        "def run_case(params):\n    import numba\n    return {'t': numba.get_num_threads()}\n"
+        "def report(results, out, quick):\n    pass\n")
+    run = study.run_study("threads", out=tmp_path / "out", directory=d, progress=False,
+                          scheduler="local:2")
+    assert run.ok and {r["t"] for _, r in run.results} == {study.worker_threads(2)}
+
+
 def test_local_cluster_tables_identical_to_process_pool(tmp_path):
     d = tmp_path / "studies"
     d.mkdir()

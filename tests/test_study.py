@@ -31,7 +31,9 @@ def run_case(params):
         raise ValueError(f"case {i} broken on purpose")
     with open(HERE / "counter.txt", "a") as f:
         f.write(f"{i}\\n")
-    return {"sq": float(i * i), "arr": np.arange(i), "pid": os.getpid()}
+    import numba
+    return {"sq": float(i * i), "arr": np.arange(i), "pid": os.getpid(),
+            "threads": numba.get_num_threads()}
 
 def report(results, out, quick):
     rows = [{"i": p["i"], "sq": r["sq"], "len": len(r["arr"])} for p, r in results]
@@ -124,6 +126,8 @@ def test_process_pool_and_worker_death(toy, tmp_path, capsys):
     assert run.ok and run.computed == 5
     pids = {r["pid"] for _, r in run.results}
     assert os.getpid() not in pids                    # ran in worker processes
+    # each of the two workers runs its share of the cores, not every core
+    assert {r["threads"] for _, r in run.results} == {study.worker_threads(2)}
     err = capsys.readouterr().err
     assert "[5/5] case " in err and " done in " in err
     # a worker that dies is a failed case, not a hung or crashed runner
@@ -136,6 +140,11 @@ def test_process_pool_and_worker_death(toy, tmp_path, capsys):
     assert done | failed == set(range(8)) and not done & failed
     assert 6 in failed
     assert "worker process" in run2.failed[0][1].read_text()
+
+
+def test_worker_threads_share_the_cores():
+    assert [study.worker_threads(w, cpus=2) for w in (1, 2, 3)] == [2, 1, 1]
+    assert [study.worker_threads(w, cpus=8) for w in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
 
 
 def test_write_table_csv_and_markdown(tmp_path):
