@@ -438,6 +438,9 @@ def test_strong_shock_400():
     res, l1, peak, dE = strong_shock(400)
     assert res.t == pytest.approx(0.012) and l1 <= 0.1 and peak <= 1.5 and dE < 1e-14
     assert l1 == pytest.approx(0.0332, rel=0.1)
+    import readme_tables as readme
+    # the README headline's strong-shock column is this run (efg at its defaults)
+    readme.check(l1, readme.headline_key(), "efg", readme.headline_column("strong-shock L1"))
 
 
 @pytest.mark.full

@@ -6,7 +6,8 @@ test of that study pins by a run (``MEASURED*`` of the study tests, each compare
 run there) or against the README's detailed table it repeats (whose cells are asserted by
 reproduction, ``tests/test_readme_numbers.py``). The strong-shock column is asserted next to its
 runs (``tests/test_shocks.py::test_strong_shock_no_density_spike_n400`` at the library defaults,
-``tests/test_mfm.py::test_strong_shock_n400`` at 4). Bands: 10%, orders max(10%, 0.03).
+``tests/test_mfm.py::test_strong_shock_n400`` at 4, ``tests/test_efg_hydro.py::test_strong_shock_400``
+for efg, full tier). Bands: 10%, orders max(10%, 0.03).
 """
 import pytest
 import readme_tables as readme
@@ -27,7 +28,8 @@ COLUMNS = {
     "E0 noise": "tests/test_noise_study.py (MEASURED_E0)",
     "contact blip": "the 'Sod order' table (blip, contrast 4)",
     "square shape error": "the 'Sod order' table (square shape error, t = 2)",
-    "strong-shock L1": "tests/test_shocks.py / tests/test_mfm.py strong-shock n = 400 (slow)",
+    "strong-shock L1": "tests/test_shocks.py / tests/test_mfm.py / tests/test_efg_hydro.py "
+                       "strong-shock n = 400 (slow; efg full)",
     "KH M(": "tests/test_kh_study.py (MEASURED_M1 / grid M(1))",
     "sharp KH growth": "tests/test_kh_sharp.py (C10_32: rate / sigma at contrast 10, n = 32)",
     "Gresho order": "tests/test_noise_study.py (MEASURED_L1 order)",
