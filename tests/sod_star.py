@@ -22,6 +22,23 @@ def star_state(state, t=0.2):
             "rhoL": float(np.mean(state.rho[left])), "rhoR": float(np.mean(state.rho[right]))}
 
 
+def density_gap(state, t=0.2):
+    """{L, R}: the plateau mean of the scheme's density m/V over that of the particles' own
+    spacing m/dx (dx = (x_{i+1} - x_{i-1}) / 2), minus 1, in the star_state windows. A
+    kernel-sum density matches the spacing on a plateau; an evolved volume (ve) or pseudo-density
+    (spsph) that left the geometry at the shock does not (docs/fidelity.md, "Sod")."""
+    x = state.x[:, 0]
+    o = np.argsort(x)
+    xs = x[o]
+    dx = np.empty_like(xs)
+    dx[1:-1] = 0.5 * (xs[2:] - xs[:-2])
+    dx[0], dx[-1] = dx[1], dx[-2]
+    rho, geo = state.rho[o], state.m[o] / dx
+    xc = TORO_1["u"] * t
+    win = {"L": (xs > 0.03) & (xs < xc - 0.03), "R": (xs > xc + 0.03) & (xs < 0.32)}
+    return {k: float(rho[w].mean() / geo[w].mean() - 1.0) for k, w in win.items()}
+
+
 def assert_star_within(state, rel, label=""):
     """Every star value within ``rel`` of Toro's; returns the measured dict."""
     got = star_state(state)

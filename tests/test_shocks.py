@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import tiers
 import readme_tables as readme
-from sod_star import assert_star_within
+from sod_star import TORO_1, assert_star_within, density_gap, star_state
 
 from meshless import metrics, problems
 
@@ -163,6 +163,19 @@ def test_sod_readme_numbers(scheme):
     rel = {"ve": 1e-2, "spsph": 1.5e-2}.get(scheme, 1.5e-3)
     star = assert_star_within(_STATES[(scheme, 800, ())], rel, scheme)
     print(f"sod 1D {scheme} n=800 star state {star}")
+    # why ve and spsph are off (docs/fidelity.md): their evolved V / y leaves the particles'
+    # spacing at the shock. Right plateau, m/V over m/dx - 1, measured 2026-12-21: ve -0.41%,
+    # spsph +0.69%; ssph +0.0003%, ssph-ac +0.0003%, disph +0.044%, ydisph +0.053%, mfm 0.0000%
+    gap = density_gap(_STATES[(scheme, 800, ())])
+    print(f"sod 1D {scheme} n=800 m/V over m/dx - 1: {gap}")
+    if scheme in ("ve", "spsph"):
+        assert abs(gap["R"]) > 2.5e-3, gap
+    else:
+        assert abs(gap["R"]) < 1e-3 and abs(gap["L"]) < 1e-3, gap
+    if scheme == "ve":
+        # and the offset is not resolution: rho*R -0.66% at n = 800, -0.64% at 1600 (measured)
+        r = [star_state(_STATES[("ve", n, ())])["rhoR"] / TORO_1["rhoR"] - 1 for n in (800, 1600)]
+        assert r[0] < -5e-3 and r[1] < -5e-3 and abs(r[1]) > 0.8 * abs(r[0]), r
 
 
 def _load_study(name):
