@@ -265,3 +265,24 @@ def test_pair_buffers_are_reused_only_when_no_list_holds_them():
     r = subprocess.run([sys.executable, "-c", POOL_SCRIPT], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def test_a_state_knows_its_time_and_errors_compare_at_it():
+    """``Problem.errors(state)`` compares at the state's own time, not t_end: a state taken at
+    t = 0.1 against the t = 0.2 solution would count the waves' displacement as error."""
+    from meshless import problems
+    from meshless.hydro import Simulation, run
+
+    prob = problems.get("sod", n=100)
+    sim = Simulation(prob, "ssph")
+    sim.advance_to(0.1)
+    st = sim.output_state()
+    assert st.t == sim.t == pytest.approx(0.1) and st.copy().t == st.t
+    own, at_01, at_end = prob.errors(st), prob.errors(st, t=0.1), prob.errors(st, t=prob.t_end)
+    assert own == at_01
+    assert at_end["rho"] > 3 * own["rho"]          # the trap this closes
+    assert prob.measure(st)["l1_rho"] == own["rho"]
+    res = run(prob, "ssph", t_end=0.1, progress=False)
+    assert res.state.t == res.t and prob.errors(res.state) == prob.errors(res.state, t=res.t)
+    # a state built by hand has no time: t_end, as before
+    assert type(st).from_arrays(st.arrays()).t is None

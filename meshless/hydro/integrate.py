@@ -538,7 +538,8 @@ class Simulation:
             st.extra[name] = Q[r + k].copy()
 
     def output_state(self) -> State:
-        """A copy of the state whose rho, p, c, Z, y (and V) belong to the current x, v, u.
+        """A copy of the state whose rho, p, c, Z, y (and V) belong to the current x, v, u, and
+        whose ``t`` is the current time.
 
         After a step the stored rho and p are those of the force evaluation, which used the
         predicted u = u + du dt/2; this re-runs the scheme's density hook
@@ -558,6 +559,7 @@ class Simulation:
             setattr(out, k, np.array(val))
         out.p = self.eos.pressure(out.rho, st.u)
         out.c = self.eos.sound_speed(out.rho, st.u)
+        out.t = float(self.t)
         return out
 
     # --------------------------------------------------------------------------- step

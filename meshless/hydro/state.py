@@ -35,7 +35,14 @@ class State:
     a, du, dV, dalpha : time derivatives of v, u, V, alpha_visc
     divv : (N,) SPH velocity divergence (computed when a viscosity switch reads it, else 0)
     dH : (N,) dH/dt implied by the neighbour-number constraint (the next Newton start)
+    t : float or None
+        The time of the state where one is known: set by ``Simulation.output_state`` (so on
+        ``Result.state``; a snapshot is a ``(t, arrays)`` pair), read by ``Problem.errors`` and
+        ``Problem.measure`` when they are not given a time. Not an array field: not in
+        :meth:`arrays`, not checkpointed (a checkpoint stores the run's time itself).
     """
+
+    t = None
 
     x: np.ndarray
     v: np.ndarray
@@ -93,6 +100,7 @@ class State:
     def copy(self) -> "State":
         s = State(**{f.name: np.array(getattr(self, f.name)) for f in fields(self) if f.name != "extra"})
         s.extra = {k: np.array(v) for k, v in self.extra.items()}
+        s.t = self.t
         return s
 
     @classmethod

@@ -174,26 +174,37 @@ class Problem:
             keep &= ~self.fixed
         return keep
 
+    def _time(self, state, t):
+        """The time a measurement compares at: ``t``, else the state's, else ``t_end``."""
+        if t is not None:
+            return float(t)
+        own = getattr(state, "t", None)
+        return self.t_end if own is None else float(own)
+
     def errors(self, state, t=None, quantities=("rho", "v", "p")) -> dict:
         """L1 errors against the reference over :meth:`mask`: ``{q: mean_i |q_i - q_exact|}``.
 
-        ``|.|`` of a velocity is the Euclidean norm of the difference vector. See
+        ``t``: the time of the reference; default the state's own time (``state.t``, which
+        a run's states carry: ``Result.state``, ``output_state()``; a snapshot's arrays come with
+        their time in the ``(t, arrays)`` pair), else
+        ``t_end``. ``|.|`` of a velocity is the Euclidean norm of the difference vector. See
         :func:`meshless.problems.measures.l1_errors`.
         """
         from meshless.problems import measures
         if self.reference is None:
             raise ValueError(f"problem {self.name} has no reference solution; errors() needs one")
-        t = self.t_end if t is None else float(t)
+        t = self._time(state, t)
         s = state_arrays(state)
         return measures.l1_errors(s, self.reference(s["x"], t), self.mask(s["x"]), quantities)
 
     def measure(self, state, t=None) -> dict:
-        """Every metric of this problem on ``state`` at time ``t`` (default ``t_end``).
+        """Every metric of this problem on ``state`` at time ``t`` (default: the state's own
+        ``t``, else ``t_end``; see :meth:`errors`).
 
         Returns ``{"l1_rho": ..., "l1_v": ..., "l1_p": ...}`` (when a reference exists) plus
         the problem's own metrics (``blip``, ``width``, ``shape_error``, ...).
         """
-        t = self.t_end if t is None else float(t)
+        t = self._time(state, t)
         out = {}
         if self.reference is not None:
             out.update({f"l1_{k}": v for k, v in self.errors(state, t).items()})
