@@ -143,6 +143,11 @@ MUTANTS = [
            "g = E[i] ** a * (Z[i] / y[i]) ** (1.0 + a)",
            ("tests/test_hydro_schemes.py",),
            "wrong exponent in the ydisph relaxation (wrong fixed point)"),
+    Mutant("schemes-ydisph-warm-start-H-exponent", "meshless/hydro/sph/flavour.py",
+           "    return E ** pE * H ** pH",
+           "    return E ** pE * H ** -pH",
+           ("tests/test_hydro_schemes.py::test_ydisph_warm_start_predictor",),
+           "ydisph's predicted warm start scales with the wrong power of H (a worse start)"),
     # ---- Riemann solver
     Mutant("riemann-shock-A-coefficient", "meshless/reference/riemann.py",
            "        a = 2.0 / ((g + 1.0) * rho_k)\n        b = (g - 1.0) / (g + 1.0) * p_k\n"

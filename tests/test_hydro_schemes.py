@@ -107,12 +107,15 @@ def test_ydisph_tol_halves_the_passes_on_a_shock_but_not_below_a_sound_wave():
     energy identity holds at any iterate); but the sound wave of relative amplitude 1e-6 sees
     the algebraic error: its 2D order moves by more than 0.1 at 1e-6 (measured 1.295 -> 1.525
     with Chebyshev, -> 1.718 plain) and by less than 0.01 at 1e-8 (1.2952), which is why the
-    default is 1e-10."""
+    default is 1e-10. Those claims are for warm="last" (the warm start they were measured
+    with). The predicted warm start (the default since 2026-12-21) starts so close to the fixed
+    point of a linear wave that tol = 1e-6 moves the order by 0.024 only (1.2950 -> 1.3186):
+    asserted below 0.05."""
     from meshless import problems
     from meshless.hydro.scheme import make
     from meshless.testing import conformance
     prob = problems.get("sod", n=180)
-    sims = {tol: Simulation(prob, "ydisph", **({} if tol is None else {"tol": tol}))
+    sims = {tol: Simulation(prob, "ydisph", warm="last", **({} if tol is None else {"tol": tol}))
             for tol in (None, 1e-6)}
     for sim in sims.values():
         sim.advance_to(0.1)
@@ -124,10 +127,15 @@ def test_ydisph_tol_halves_the_passes_on_a_shock_but_not_below_a_sound_wave():
     assert its[1e-6] <= 0.65 * its[None]
     assert abs(l1[1e-6] / l1[None] - 1.0) < 1e-5
     assert dE[1e-6] == pytest.approx(dE[None], rel=1e-3)
-    q = {tol: conformance(make("ydisph", tol=tol), properties=["soundwave_2d"])["soundwave_2d"].measured
-         for tol in (1e-10, 1e-8, 1e-6)}
-    print(f"ydisph 2D sound-wave order by tol: {q}")
+    def order(tol, warm):
+        sch = make("ydisph", tol=tol, warm=warm)
+        return conformance(sch, properties=["soundwave_2d"])["soundwave_2d"].measured
+    q = {tol: order(tol, "last") for tol in (1e-10, 1e-8, 1e-6)}
+    print(f"ydisph 2D sound-wave order by tol (warm='last'): {q}")
     assert abs(q[1e-8] - q[1e-10]) < 0.01 and abs(q[1e-6] - q[1e-10]) > 0.1
+    q6 = order(1e-6, "predict")
+    print(f"  warm='predict' at tol 1e-6: {q6}")
+    assert abs(q6 - q[1e-10]) < 0.05
 
 
 @pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])
@@ -141,11 +149,14 @@ def test_ydisph_chebyshev_fewer_passes_same_fixed_point(alpha):
                           chebyshev=c) for c in (False, True)}
     its = {c: r.last["iterations"] for c, r in runs.items()}
     print(f"ydisph alpha={alpha} cold start: iterations plain {its[False]}, chebyshev {its[True]}")
+    # the warm-started part with the warm start it was measured with (warm="last"; the
+    # predicted start leaves fewer passes for either to save: test_ydisph_warm_start_predictor)
     assert its[True] < its[False]
     assert np.allclose(runs[True].state.Z, runs[False].state.Z, rtol=1e-9, atol=0)
     from meshless import problems
     prob = problems.get("sod", n=180)
-    sod = {c: Simulation(prob, "ydisph", alpha=alpha, chebyshev=c) for c in (False, True)}
+    sod = {c: Simulation(prob, "ydisph", alpha=alpha, chebyshev=c, warm="last")
+           for c in (False, True)}
     for sim in sod.values():
         sim.advance_to(0.1)
     warm = {c: float(np.mean(sim.log["iterations"])) for c, sim in sod.items()}
@@ -156,6 +167,38 @@ def test_ydisph_chebyshev_fewer_passes_same_fixed_point(alpha):
     assert l1[True] == pytest.approx(l1[False], rel=1e-9)
     with pytest.raises(ValueError, match=r"chebyshev='yes' must be True or False"):
         Simulation(random_problem(), "ydisph", neighbours=20, chebyshev="yes")
+
+
+@pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])
+def test_ydisph_warm_start_predictor(alpha):
+    """warm="predict" (flavour.warm_scale: the local fixed point Z ~ E^alpha n^(alpha - 1)
+    with H^d n fixed by the H solve) starts each evaluation closer to the fixed point than
+    warm="last" (Z/E of the last step): fewer passes along a Sod run and a 2D Gresho run, the
+    same states to the tolerance, both engines bitwise the same. Measured 2026-12-21 at alpha
+    0.5: Sod 720 to t = 0.15 12.19 -> 10.37 passes a step, KH 32^2 10.95 -> 9.55, Gresho 32^2
+    10.45 -> 8.94 (docs/hydro.md "What the warm start leaves"); the evaluation at t = 0 is
+    cold in both (Z^0 = E)."""
+    from meshless import problems
+    for prob, t in ((problems.get("sod", n=180), 0.1), (problems.get("gresho", n=16), 0.2)):
+        sims = {}
+        for warm in ("last", "predict"):
+            for engine in ("python", "compiled"):
+                sim = Simulation(prob, "ydisph", alpha=alpha, warm=warm, engine=engine)
+                sim.advance_to(t)
+                sims[warm, engine] = sim
+        its = {w: np.asarray(sims[w, "python"].log["iterations"]) for w in ("last", "predict")}
+        print(f"ydisph alpha={alpha} {prob.name}: passes a step last {its['last'].mean():.2f}, "
+              f"predict {its['predict'].mean():.2f}")
+        assert its["predict"].mean() <= 0.95 * its["last"].mean()
+        for w in ("last", "predict"):
+            a, b = sims[w, "python"].state, sims[w, "compiled"].state
+            for k in ("x", "v", "u", "Z", "y"):
+                assert np.array_equal(getattr(a, k), getattr(b, k)), (w, k)
+        a, b = sims["last", "python"].state, sims["predict", "python"].state
+        assert np.allclose(a.Z, b.Z, rtol=1e-8, atol=0) and np.allclose(a.x, b.x, rtol=0,
+                                                                          atol=1e-9)
+    with pytest.raises(ValueError, match=r"warm='first' must be 'predict'"):
+        Simulation(random_problem(), "ydisph", neighbours=20, warm="first")
 
 
 @pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])

@@ -263,7 +263,7 @@ class CompiledStep:
         if sch.zmode == Z_PSEUDO:
             return (st.extra["spsph_Z"], Qp[0], none)
         if sch.zmode == Z_RELAX:
-            return (none, none, st.extra["ydisph_ratio"])
+            return (none, none, st.extra["ydisph_warm"])
         return (none, none, none)
 
     def advance(self, max_steps, target=np.inf, dt=None, eps=0.0, t_end=np.inf, budget=np.inf,

@@ -68,6 +68,21 @@ def weights(zkind, zprm, m, u, Z):
 
 
 # ------------------------------------------------------------------ density stage
+@njit(cache=True, inline="always")
+def warm_scale(E, H, pE, pH):
+    """E^pE H^pH, how ydisph's warm start scales with a particle's E and H (``density_stage``).
+
+    pE = 1, pH = 0 (``warm="last"``): Z^0 = E (Z/E)_last, exactly (no pow is taken). pE =
+    alpha, pH = d (1 - alpha) (``warm="predict"``): the local fixed point. For a Z smooth on
+    the kernel scale, y = Z n with n the number density, and Z = E y^(1 - 1/alpha) gives
+    Z = E^alpha n^(alpha - 1); the H solve makes H^d n constant, so Z / (E^alpha H^(d (1 -
+    alpha))) is what a particle carries from one evaluation to the next (docs/hydro.md,
+    "What the warm start leaves")."""
+    if pE == 1.0 and pH == 0.0:
+        return E
+    return E ** pE * H ** pH
+
+
 @njit(cache=True)
 def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax, indptr,
                   indices, L, per, kid, dmode, Z, y, dy, yt, dyts, divv, curl, ym, dwp, E,
@@ -75,9 +90,11 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
     """Z and y of every particle, and the density loop's sums (module docstring).
 
     ``dmode`` is the density loop's mode (1: grad-h sums and the mass density, 2: also div v
-    and |curl v|).  ``relax`` = (alpha, w, tol, max_iter) of ``Z_RELAX``: with E_i =
-    weight(m_i, u_i) and the warm start Z^0 = E ratio (the Z/E of the last evaluation),
-    Z^{k+1} = (1 - w) Z^k + w E^alpha (Z^k / y^k)^(1 - alpha), y^k = sum_j Z^k_j W_ij (a
+    and |curl v|).  ``relax`` = (alpha, w, tol, max_iter, sigma, pE, qH) of ``Z_RELAX``: with
+    E_i = weight(m_i, u_i) and the warm start Z^0_i = c_i E_i^pE H_i^(qH d) from the stored
+    c_i = Z_i / (E_i^pE H_i^(qH d)) of the last evaluation (``ratio``; c_i <= 0: no last
+    evaluation, Z^0 = E), Z^{k+1} = (1 - w) Z^k + w E^alpha (Z^k / y^k)^(1 - alpha), y^k =
+    sum_j Z^k_j W_ij (a
     particle whose over-relaxed iterate would not be positive takes w = 1 that once), until
     max_i |Z^{k+1} - Z^k| / Z^k < tol; the last (Z^k, y^k) are used, so y is the kernel sum
     of the Z it goes with (talk eq. 8; ``YDISPH`` docstring).  ``stats`` receives (iterations,
@@ -95,9 +112,11 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
         Z[:] = Zin
     if zmode == Z_RELAX:
         a, w, tol, kmax, sig = relax[0], relax[1], relax[2], int(relax[3]), relax[4]
+        pE, pH = relax[5], relax[6] * x.shape[1]
         E[:] = Z
         for i in range(n):
-            Z[i] = E[i] * ratio[i]
+            if ratio[i] > 0.0:
+                Z[i] = ratio[i] * warm_scale(E[i], H[i], pE, pH)
         res = np.inf
         k = 0
         converged = False
@@ -141,7 +160,7 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
              curl, ym, dwp)
     if zmode == Z_RELAX:
         for i in range(n):
-            ratio[i] = Z[i] / E[i]
+            ratio[i] = Z[i] / warm_scale(E[i], H[i], pE, pH)
     if zmode == Z_VOLUME:
         c = 0.0
         for i in range(n):

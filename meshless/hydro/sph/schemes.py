@@ -253,13 +253,18 @@ class YDISPH(ZYScheme):
     Z^{k+1} = (1 - w) Z^k + w E^alpha (V^k)^(1 - alpha).  The fixed point is
     Z = E y^(1 - 1/alpha), p = E y / Z = y^(1/alpha).  Iteration stops when
     max_i |Z^{k+1} - Z^k| / Z^k < tol; the engine then uses (Z^k, y^k), so y is exactly the sum of
-    the Z it is used with (one extra full pass gives the grad-h sums) and the energy identity holds for that iterate.  Warm start:
-    Z^0 = E (Z/E of the previous step).  alpha = 1 gives Z = E: DISPH, bitwise.
+    the Z it is used with (one extra full pass gives the grad-h sums) and the energy identity holds for that iterate.  Warm start
+    (``warm``): "predict" (default) Z^0 = E^alpha H^(d (1 - alpha)) times the last
+    evaluation's Z / (E^alpha H^(d (1 - alpha))), the local fixed point Z ~ E^alpha
+    n^(alpha - 1) with the H solve's H^d n = const (:func:`~meshless.hydro.sph.flavour.warm_scale`;
+    13-18% fewer passes than "last" on Sod, KH and Gresho, docs/hydro.md "What the warm start
+    leaves"); "last": Z^0 = E (Z/E of the previous step).  alpha = 1 gives Z = E: DISPH, bitwise.
 
     Parameters: ``alpha`` (default 0.5: the largest alpha of the measured grid 1, 0.7, 0.5, ...,
     0.05 whose Toro test 3 has no density above 1.5x the exact maximum at 4, 5, 8 and 10
     neighbours, docs/hydro.md "Strong shocks"; None -> 1/gamma, Hopkins 2013 pressure-entropy), ``relax``
-    (w; default None: 2 / (1 + alpha), see below), ``tol`` (1e-10, below), ``max_iter`` (500).
+    (w; default None: 2 / (1 + alpha), see below), ``tol`` (1e-10, below), ``max_iter`` (500),
+    ``chebyshev`` (True, below), ``warm`` ("predict", above).
 
     Linearised about the fixed point (in ln Z), a mode with kernel response kappa shrinks by
     1 - w s per iteration, s = alpha + kappa (1 - alpha).  The kernels' Fourier transforms are
@@ -287,13 +292,15 @@ class YDISPH(ZYScheme):
     that matters is tol against the smallest relative perturbation a run resolves.  For shocks
     and vortices (>= 1e-3) tol = 1e-6 halves the passes and moves the measured errors by
     <= 4e-5 of themselves; the linear sound wave of relative amplitude 1e-6 needs 1e-8 or
-    less (its 2D order 1.29 becomes 1.72 at 1e-6), hence the default (docs/hydro.md "The
+    less (its 2D order 1.29 becomes 1.72 at 1e-6 with the plain relaxation and warm="last",
+    1.52 with Chebyshev, 1.32 with the predicted start), hence the default (docs/hydro.md "The
     tolerance").
     """
 
     name = "ydisph"
     claims = ZYScheme.claims | {"contact", "engines"}
-    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-10, "max_iter": 500, "chebyshev": True}
+    defaults = {"alpha": 0.5, "relax": None, "tol": 1e-10, "max_iter": 500, "chebyshev": True,
+                "warm": "predict"}
     zmode = Z_RELAX
     zkind = flavour.Z_THERMAL        # E = (gamma - 1) m u
 
@@ -321,19 +328,28 @@ class YDISPH(ZYScheme):
         check_maxiter(self.params["max_iter"], "ydisph max_iter")
         if not 0.0 < float(self.params["tol"]) < 1.0:
             raise ValueError(f"ydisph tol={self.params['tol']!r} must be in (0, 1), e.g. 1e-10")
-        if "ydisph_ratio" not in sim.state.extra:
-            sim.state.extra["ydisph_ratio"] = np.ones(sim.state.n)
+        warm = self.params["warm"]
+        if warm not in ("predict", "last"):
+            raise ValueError(f"ydisph warm={warm!r} must be 'predict' (the local fixed point, "
+                             "the default) or 'last' (Z/E of the last evaluation)")
+        # the warm start's carried factor c (flavour.density_stage; 0: none yet, Z^0 = E).
+        # A checkpoint of an older version holds Z/E under "ydisph_ratio": start cold from it
+        ex = sim.state.extra
+        ex.pop("ydisph_ratio", None)
+        if "ydisph_warm" not in ex or np.shape(ex["ydisph_warm"]) != (sim.state.n,):
+            ex["ydisph_warm"] = np.zeros(sim.state.n)
         else:
-            sim.state.extra["ydisph_ratio"] = np.ascontiguousarray(
-                sim.state.extra["ydisph_ratio"], dtype=float)
+            ex["ydisph_warm"] = np.ascontiguousarray(ex["ydisph_warm"], dtype=float)
 
     def relax_params(self):
+        # the warm start Z^0 = c E^pE H^(qH d) (flavour.warm_scale)
+        pE, qH = (self.alpha, 1.0 - self.alpha) if self.params["warm"] == "predict" else (1.0, 0.0)
         return np.array([self.alpha, self.relax, float(self.params["tol"]),
-                         float(int(self.params["max_iter"])), self.sigma])
+                         float(int(self.params["max_iter"])), self.sigma, pE, qH])
 
     def inputs(self, sim, u, V):
         none = np.empty(0)
-        return (none, none, sim.state.extra["ydisph_ratio"])
+        return (none, none, sim.state.extra["ydisph_warm"])
 
     def diagnostics(self, stats, sim):
         return {"iterations": int(stats[0]), "residual": float(stats[1])}
