@@ -170,7 +170,7 @@ def test_parse_set_passes_scheme_and_engine_parameters(items, scheme, want):
     ([("alpha", "0.3")], "ssph", "scheme 'ssph' has no parameter 'alpha' (its parameters: none; "
                                  "engine parameters: av, cfl"),
     ([("alpah", "0.3")], "ydisph", "no parameter 'alpah' (its parameters: alpha, chebyshev, "
-                                   "max_iter, relax, tol;"),
+                                   "max_iter, relax, tol, warm;"),
     ([("alpha", "abc")], "ydisph", "ydisph's 'alpha' takes a number (default 0.5), not \"abc\""),
     ([("max_iter", "2.5")], "ydisph", "'max_iter' takes an integer (default 500), not 2.5"),
     ([("limiter", "1")], "mfm", "'limiter' takes true or false (default true), not 1"),
