@@ -104,7 +104,11 @@ def test_killed_worker_loses_only_its_running_case(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         t0 = time.time()
-        while not (d / "victim").exists() and time.time() - t0 < 120:
+        # the worker creates the file, then writes its pid: wait for the pid, not the file
+        while time.time() - t0 < 120:
+            text = (d / "victim").read_text() if (d / "victim").exists() else ""
+            if text.strip():
+                break
             assert p.poll() is None, p.communicate()
             time.sleep(0.1)
         victim = int((d / "victim").read_text())
