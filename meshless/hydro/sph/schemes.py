@@ -257,7 +257,7 @@ class YDISPH(ZYScheme):
     (``warm``): "predict" (default) Z^0 = E^alpha H^(d (1 - alpha)) times the last
     evaluation's Z / (E^alpha H^(d (1 - alpha))), the local fixed point Z ~ E^alpha
     n^(alpha - 1) with the H solve's H^d n = const (:func:`~meshless.hydro.sph.flavour.warm_scale`;
-    13-18% fewer passes than "last" on Sod, KH and Gresho, docs/hydro.md "What the warm start
+    13-15% fewer passes than "last" on Sod, KH and Gresho, docs/hydro.md "What the warm start
     leaves"); "last": Z^0 = E (Z/E of the previous step).  alpha = 1 gives Z = E: DISPH, bitwise.
 
     Parameters: ``alpha`` (default 0.5: the largest alpha of the measured grid 1, 0.7, 0.5, ...,
