@@ -514,6 +514,75 @@ def _pairs_1d_sorted(x, H, box, geometry):
     return PairList(indptr, indices, dx, r)
 
 
+@njit(cache=True)
+def _scatter_1d(xp, xn, Hn, L, periodic, indptr, indices, dx, r, fill):
+    """Count (fill=False) or write (fill=True) the scatter pairs |x_p - x_I| < H_I in 1D.
+
+    The points are sorted once; node I's pairs are a scan of the sorted points to either side
+    of x_I, across the seam of a periodic axis (H_I < L/2, so the two scans never meet), that
+    stops at the first point outside the support: O(P log P + N log P + pairs) whatever the
+    spread of H (the cell search scans cells of the largest H everywhere). Nodes are visited in
+    index order, so every row comes out sorted by node index. The separation is formed as the
+    cell search forms it, dx = (x_p - x_I) - s with s the image shift, and a pair is kept when
+    dx^2 < H_I^2.
+    """
+    P = xp.shape[0]
+    o = np.argsort(xp, kind="mergesort")
+    sp = xp[o]
+    nxt = indptr[:-1].copy()
+    for I in range(xn.shape[0]):
+        xI = xn[I]
+        H2 = Hn[I] * Hn[I]
+        k0 = np.searchsorted(sp, xI)
+        for side in range(2):
+            step = 1 if side == 0 else -1
+            k = k0 if side == 0 else k0 - 1
+            for _ in range(P):
+                s = 0.0
+                kk = k
+                if kk >= P:
+                    if not periodic:
+                        break
+                    kk -= P
+                    s = -L
+                elif kk < 0:
+                    if not periodic:
+                        break
+                    kk += P
+                    s = L
+                d = (sp[kk] - xI) - s
+                d2 = d * d
+                if not d2 < H2:
+                    break
+                q = o[kk]
+                if fill:
+                    w = nxt[q]
+                    indices[w] = I
+                    dx[w, 0] = d
+                    r[w] = np.sqrt(d2)
+                    nxt[q] = w + 1
+                else:
+                    indptr[q + 1] += 1
+                k += step
+
+
+def _cross_pairs_1d_sorted(points, nodes, Hn, box):
+    """The 1D scatter list by :func:`_scatter_1d` (strategy "sort" of :func:`cross_pairs`)."""
+    L = float(box.length[0]) if box is not None else 1.0
+    periodic = bool(box.periodic[0]) if box is not None else False
+    xp = np.ascontiguousarray(points[:, 0], dtype=float)
+    xn = np.ascontiguousarray(nodes[:, 0], dtype=float)
+    Hn = np.ascontiguousarray(Hn, dtype=float)
+    indptr = np.zeros(xp.shape[0] + 1, dtype=np.int64)
+    none_i, none_x, none_r = np.zeros(0, np.int64), np.zeros((0, 1)), np.zeros(0)
+    _scatter_1d(xp, xn, Hn, L, periodic, indptr, none_i, none_x, none_r, False)
+    np.cumsum(indptr, out=indptr)
+    npairs = int(indptr[-1])
+    indices, dx, r = _output_arrays(npairs, 1, True)
+    _scatter_1d(xp, xn, Hn, L, periodic, indptr, indices, dx, r, True)
+    return PairList(indptr, indices, dx, r)
+
+
 def pairs(x, H, box: Box | None = None, mode: str = "gather", max_cells: int = 1 << 24,
           geometry: bool = True, strategy: str = "auto") -> PairList:
     """Find all pairs within the support radius: a cell list, or in 1D a sort-and-scan.
@@ -708,7 +777,8 @@ def release_buffers():
     return len(free)
 
 
-def cross_pairs(points, nodes, H_nodes, box: Box | None = None, max_cells: int = 1 << 24) -> PairList:
+def cross_pairs(points, nodes, H_nodes, box: Box | None = None, max_cells: int = 1 << 24,
+                strategy: str = "auto") -> PairList:
     """For every point, the nodes whose support covers it: |x_p - x_I| < H_I (scatter).
 
     This is the point-node connectivity of moving-least-squares shape functions, whose weight
@@ -720,13 +790,25 @@ def cross_pairs(points, nodes, H_nodes, box: Box | None = None, max_cells: int =
     nodes : (N, dim) node positions
     H_nodes : float or (N,) support radius of each node
     box : Box, optional (periodic axes use the minimum image)
+    strategy : {"auto", "cells", "sort"}
+        ``cells``: the cell list (any dimension); ``sort`` (1D): sort the points and scan each
+        node's support to either side, O((N + P) log P + pairs) whatever the spread of H (the
+        cell list scans cells of the largest H at every point: 5.8x slower on a 1D Sod's
+        particles and face points, where H varies 8x); ``auto``: ``sort`` in 1D. Both give the
+        same pairs and separations.
 
     Returns
     -------
     PairList
-        One row per point; ``indices`` are node indices, ``dx = x_p - x_I``.
+        One row per point; ``indices`` are node indices, ``dx = x_p - x_I``; the ``sort`` rows
+        are sorted by node index.
     """
+    if strategy not in ("auto", "cells", "sort"):
+        raise ValueError(f"strategy must be 'auto', 'cells' or 'sort', got {strategy!r}")
     nodes, Hn, xs3, lo3, L3, per3, dim = _setup(nodes, H_nodes, box, "H_nodes", "node")
+    if strategy == "sort" and dim != 1:
+        raise ValueError(f"strategy='sort' builds 1D lists only (dim={dim}); use 'cells' or "
+                         "'auto'")
     points = as_positions(points, "points")
     if points.shape[1] != dim:
         raise ValueError(f"points have dim {points.shape[1]} but nodes have dim {dim}")
@@ -739,6 +821,8 @@ def cross_pairs(points, nodes, H_nodes, box: Box | None = None, max_cells: int =
             hi = np.maximum(points.max(axis=0), lo3[:dim] + L3[:dim])
             _check_extent(hi - lo, "points and nodes")
             lo3[:dim], L3[:dim] = lo, np.maximum(hi - lo, 1e-300)
+    if dim == 1 and strategy != "cells":
+        return _cross_pairs_1d_sorted(points, nodes, Hn, box)
     xq3 = np.zeros((points.shape[0], 3))
     xq3[:, :dim] = points
     return _run_search(xq3, np.zeros(points.shape[0]), xs3, Hn, 2, lo3, L3, per3, dim, max_cells, same=False)

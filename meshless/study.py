@@ -721,8 +721,8 @@ def run_study(name_or_module, quick=True, workers=None, out=None, progress=True,
         workers = min(2, os.cpu_count() or 1)
     if int(workers) < 1:
         raise ValueError(f"workers={workers}: give at least 1 worker process")
-    if scheduler is not None:
-        parse_scheduler(scheduler)          # a malformed local:N fails before anything else
+    # a malformed local:N fails before anything else
+    sched = parse_scheduler(scheduler) if scheduler is not None else None
     root = pathlib.Path(DEFAULT_OUT if out is None else out) / name
     case_dir = root / "cases"
     check_writable(case_dir, "results folder (--out)")
@@ -795,9 +795,8 @@ def run_study(name_or_module, quick=True, workers=None, out=None, progress=True,
             executor, closer = _make_executor(n_workers, scheduler)
             try:
                 # local workers share this machine's cores; a remote cluster's are its own
-                threads = worker_threads(n_workers) if scheduler is None else (
-                    worker_threads(parse_scheduler(scheduler)[1])
-                    if parse_scheduler(scheduler)[0] == "local" else None)
+                threads = worker_threads(n_workers) if sched is None else (
+                    worker_threads(sched[1]) if sched[0] == "local" else None)
                 futures = {executor.submit(_execute, target, c, threads): (c, h)
                            for c, h in todo}
                 bar.draw(force=True)

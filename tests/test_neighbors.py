@@ -1,6 +1,8 @@
 """Pair lists against scipy.spatial.cKDTree; errors; adaptive smoothing lengths."""
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as hs
 from scipy.spatial import cKDTree
 
 from meshless import kernels, neighbors
@@ -99,6 +101,48 @@ def test_cross_pairs_scatter(periodic):
         ref |= {(p, int(j)) for j in np.flatnonzero(np.linalg.norm(d, axis=1) < H)}
     assert _mine(pl) == ref
 
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=hs.integers(1, 60), npts=hs.integers(0, 80), box_kind=hs.sampled_from(["periodic",
+       "walls", "none"]), seed=hs.integers(0, 2**31), spread=hs.floats(1.0, 8.0),
+       shared=hs.booleans())
+def test_1d_cross_pairs_sort_has_the_pairs_of_the_cell_search(n, npts, box_kind, seed, spread,
+                                                              shared):
+    """The 1D scatter search by sort-and-scan: the same pairs, bitwise the same dx and r as the
+    cell list, rows sorted by node index (points on nodes, supports 8x apart, the seam)."""
+    rng = np.random.default_rng(seed)
+    nodes = rng.uniform(-0.5, 1.5, (n, 1))
+    pts = rng.uniform(-0.5, 1.5, (npts, 1))
+    if shared:
+        k = min(n, npts)
+        pts[:k] = nodes[:k]
+    H = rng.uniform(0.01, 0.1, n) * np.where(nodes[:, 0] > 0.5, spread, 1.0)
+    box = {"periodic": Box([-0.5], [1.5], periodic=[True]),
+           "walls": Box([-0.5], [1.5], periodic=[False]), "none": None}[box_kind]
+    srt = neighbors.cross_pairs(pts, nodes, H, box=box, strategy="sort")
+    ref = neighbors.cross_pairs(pts, nodes, H, box=box, strategy="cells")
+    assert np.array_equal(srt.indptr, ref.indptr)
+    for p in range(npts):
+        a, b = slice(srt.indptr[p], srt.indptr[p + 1]), slice(ref.indptr[p], ref.indptr[p + 1])
+        assert np.all(np.diff(srt.indices[a]) > 0)
+        ob = np.argsort(ref.indices[b])
+        assert np.array_equal(srt.indices[a], ref.indices[b][ob])
+        assert np.array_equal(srt.dx[a], ref.dx[b][ob])
+        assert np.array_equal(srt.r[a], ref.r[b][ob])
+    if npts:                                   # and both are the brute-force scatter set
+        d = pts[:, None, 0] - nodes[None, :, 0]
+        if box_kind == "periodic":
+            d -= 2.0 * np.round(d / 2.0)
+        assert srt.npairs == int(np.count_nonzero(d * d < H * H))
+
+
+def test_1d_cross_pairs_strategy_errors():
+    x = np.linspace(0.0, 1.0, 5)[:, None]
+    with pytest.raises(ValueError, match="strategy must be"):
+        neighbors.cross_pairs(x, x, 0.3, strategy="tree")
+    with pytest.raises(ValueError, match="1D lists only"):
+        neighbors.cross_pairs(np.zeros((2, 2)), np.zeros((2, 2)), 0.3, strategy="sort")
 
 def test_errors_name_the_problem():
     box = Box([0, 0], [1, 1], periodic=(False, False))
