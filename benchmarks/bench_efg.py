@@ -17,9 +17,10 @@ its default support (kappa = 2, ~12.6 neighbours) in each frame:
 Warm-up first (numba compilation excluded: a small run of every configuration, then one step
 at size --n before timing). A repeat of the windowed frame times a block of K steps (exactly
 one rebuild), of the updated frame 10 steps (one ILU rebuild, ``ilu_every``), and reports
-seconds per step; ssph and the total frame cost the same every step and a repeat is one step.
-Printed: median and spread
-(min..max) of --repeats repeats, each EFG/SSPH ratio from the medians, the breakdown of the EFG
+seconds per step; ssph and the total frame cost the same every step and a repeat is 3 steps.
+The repeats are interleaved across the configurations (ssph, efg, ssph, efg, ...), so a change
+in the machine's load hits all of them alike. Printed: median and spread
+(min..max) of --repeats repeats, each EFG/SSPH ratio from the medians and repeat by repeat, the breakdown of the EFG
 step (neighbour search, shape functions, cells, operator assembly, factorisation /
 preconditioner, mass solves, forces, integrator) and the share of the step taken by the mass
 solves. The neighbour search runs inside ``mls.shape_functions``; its share is measured by
@@ -91,19 +92,27 @@ def block(sim, k):
     return (time.perf_counter() - t0) / k
 
 
-def time_config(name, prob, k, repeats):
-    # a repeat of the windowed frame is one full window (k steps, one rebuild), of the updated
-    # frame k = ilu_every = 10 steps (one ILU rebuild); the total frame costs the same every step
-    k = 1 if name in ("ssph", "total") else k
+def block_size(name, k):
+    """Steps per timed block: one full window (k steps, one rebuild) for the windowed frame,
+    k = ilu_every = 10 (one ILU rebuild) for the updated frame; ssph and the total frame cost
+    the same every step (3 steps: a block long enough that one scheduler hiccup is not all of
+    it)."""
+    return 3 if name in ("ssph", "total") else k
+
+
+def prepare(name, prob):
     t0 = time.perf_counter()
     sim, sch = make(name, prob)
     setup = time.perf_counter() - t0
     block(sim, 1)                                      # warm-up at full size
     if sch is not None:
         sch.history.clear()
-    per = [block(sim, k) for _ in range(repeats)]
+    return sim, sch, setup
+
+
+def summarise(name, prob, sim, sch, per, setup):
     out = {"median": statistics.median(per), "min": min(per), "max": max(per), "setup": setup,
-           "n": sim.state.n}
+           "n": sim.state.n, "runs": per}
     if sch is not None:
         h = sch.history
         tot = {p: float(np.sum([s.get(f"t_{p}", 0.0) for s in h])) / len(h) for p in PHASES}
@@ -155,9 +164,17 @@ def main(argv=None):
     print(f"2D, N = {prob.x.shape[0]}, {a.repeats} repeats (updated, windowed: blocks of {a.window} steps), "
           f"seconds per step (median [min..max]); efg: mass='cg-ilu', tol 1e-10, kappa 2; ssph: "
           f"32 neighbours")
+    # every configuration set up first, then the repeats interleaved (ssph, efg, ssph, efg,
+    # ...): a change of the machine's load hits every configuration alike, and each ratio is
+    # also taken repeat by repeat
+    ready = {name: prepare(name, prob) for name in names}
+    per = {name: [] for name in names}
+    for _ in range(a.repeats):
+        for name in names:
+            per[name].append(block(ready[name][0], block_size(name, a.window)))
     for name in names:
-        r = time_config(name, prob, a.window, a.repeats)
-        res[name] = r
+        sim, sch, setup = ready[name]
+        res[name] = r = summarise(name, prob, sim, sch, per[name], setup)
         extra = ""
         if "its" in r:
             extra = (f"  {r['its']:.2f} CG iterations per solve, {r['builds']:.2f} operator "
@@ -165,13 +182,16 @@ def main(argv=None):
         print(f"{name:18s} {r['median']:8.3f} s/step [{r['min']:.3f}..{r['max']:.3f}]  setup "
               f"{r['setup']:.2f} s{extra}", flush=True)
     ref = res["ssph"]["median"]
-    print("\nratio to ssph (medians of this run):")
+    print("\nratio to ssph (medians of this run; then the ratio repeat by repeat, median "
+          "[min..max], each efg block over the ssph block timed just before it):")
     for name in names[1:]:
         q = res[name]["median"] / ref
+        pair = [e / s_ for e, s_ in zip(res[name]["runs"], res["ssph"]["runs"])]
         floor = ""
         if name.startswith("rebuild_every"):
             floor = f"   floor <= {a.floor:g}x: {'PASS' if q <= a.floor else 'FAIL'}"
-        print(f"  efg {name:18s} {q:7.2f}x{floor}")
+        print(f"  efg {name:18s} {q:7.2f}x   paired {statistics.median(pair):.2f}x "
+              f"[{min(pair):.2f}..{max(pair):.2f}]{floor}")
     print("\nbreakdown of the efg step (seconds per step, share of the step):")
     print(f"{'phase':26s}" + "".join(f"{n:>22s}" for n in names[1:]))
     for p in PHASES:

@@ -118,6 +118,9 @@ class ShapeFunctions:
     order, kernel : the basis order and weight kernel name.
     cond : (n_points,) float
         1-norm condition number of the equilibrated moment matrix at each point.
+    dilation : (n_points,) float
+        The factor by which every node support was dilated at each point (1 everywhere unless
+        ``grow=True`` found a point the given ``H`` cannot serve).
     """
 
     phi: sp.csr_matrix
@@ -127,6 +130,7 @@ class ShapeFunctions:
     order: int
     kernel: str
     cond: np.ndarray
+    dilation: np.ndarray | None = None
 
     @property
     def n_points(self) -> int:
@@ -548,9 +552,21 @@ def _degenerate_nodes(x, nodes, Hn, box, order, dim, m, d):
             "non-degenerate cloud, or lower the order")
 
 
-def _raise_bad(status, cond, counts, points, nodes, Hn, box, order, dim, m, cond_max):
+def _raise_bad(status, cond, counts, points, nodes, Hn, box, order, dim, m, cond_max,
+               dilation=None):
     bad = np.flatnonzero(status != _STATUS_OK)
     p = int(bad[0])
+    if dilation is not None:
+        cap = ""
+        if box is not None and box.periodic.any():
+            cap = (f"; a support stops short of half the periodic box length "
+                   f"({0.5 * float(box.length[box.periodic].min()):g})")
+        others = f" ({bad.size - 1} other points fail too)" if bad.size > 1 else ""
+        raise ValueError(
+            f"MLS order {order} in {dim}D, grow=True: point {p} at x = {points[p].tolist()} "
+            f"could not be served{others}: with every support dilated {dilation[p]:.3g}x it saw "
+            f"{int(counts[p])} nodes, and the order-{order} basis needs at least {m} not on a "
+            f"line or plane{cap}. Add nodes near it or lower the order.")
     x = points[p]
     saw = int(counts[p])
     d = x[None, :] - nodes
@@ -584,7 +600,8 @@ def _raise_bad(status, cond, counts, points, nodes, Hn, box, order, dim, m, cond
 
 
 def shape_functions(nodes, points, H, order: int = 1, kernel: str = "cubic", derivatives: int = 1,
-                    box: Box | None = None, cond_max: float = 1e10) -> ShapeFunctions:
+                    box: Box | None = None, cond_max: float = 1e10,
+                    grow: bool = False) -> ShapeFunctions:
     """MLS shape functions phi_I(x_p) and their derivatives at ``points``.
 
     Implements phi^T = p^T A^{-1} B and its first and second derivatives (Belytschko, Lu & Gu 1994,
@@ -611,12 +628,18 @@ def shape_functions(nodes, points, H, order: int = 1, kernel: str = "cubic", der
         Domain with periodic axes (minimum image); nodes and points must lie inside it.
     cond_max : float
         Largest accepted 1-norm condition number of the equilibrated moment matrix.
+    grow : bool
+        Where the sample is sparse (a point that too few supports cover, or whose moment matrix
+        is singular or ill-conditioned), dilate every node support at that point until the basis
+        can be built there, instead of raising (:func:`support_dilation`; the condition check
+        stays on). Every other point keeps its functions bitwise. Needs ``derivatives=0`` (a
+        point-dependent dilation has derivatives the diffuse ones do not see).
 
     Returns
     -------
     ShapeFunctions
         ``phi`` (CSR, points x nodes), ``dphi`` (tuple of CSR per axis), ``ddphi`` ({(a, b): CSR},
-        a <= b, when derivatives=2), ``pairs``, ``cond``.
+        a <= b, when derivatives=2), ``pairs``, ``cond``, ``dilation``.
 
     Raises
     ------
@@ -656,6 +679,46 @@ def shape_functions(nodes, points, H, order: int = 1, kernel: str = "cubic", der
     if n_nodes == 0:
         raise ValueError("nodes is empty: MLS needs at least as many nodes as basis functions "
                          f"({m})")
+    if grow and derivatives != 0:
+        raise ValueError(f"grow=True needs derivatives=0 (got {derivatives}): the dilated "
+                         "supports of sparse points have derivatives the diffuse ones miss")
+    out = _evaluate(nodes, points, Hn, box, order, dim, kid, derivatives, cond_max, m, parent,
+                    axis, prod, d1idx, d2idx, d2coef, hab_a, hab_b, hab)
+    dilation = np.ones(n_points)
+    if grow:
+        out, dilation = _grow(out, nodes, points, Hn, box, order, dim, kid, cond_max, m, parent,
+                              axis, prod, d1idx, d2idx, d2coef, hab_a, hab_b, hab)
+    pl, phi, dphi, ddphi, idx, cond, status = out
+    if np.any(status != _STATUS_OK):
+        _raise_bad(status, cond, pl.counts(), points, nodes, Hn, box, order, dim, m, cond_max,
+                   dilation if grow else None)
+
+    # The matrices share one canonical (rows sorted by node) index structure, made read-only so
+    # an in-place structural change (eliminate_zeros, ...) of one cannot corrupt the others.
+    npairs = pl.npairs
+    small = max(npairs, n_nodes, n_points + 1) < np.iinfo(np.int32).max
+    idt = np.int32 if small else np.int64
+    indptr = pl.indptr.astype(idt)
+    idx = idx.astype(idt, copy=False)
+    for a in (idx, indptr):
+        a.flags.writeable = False
+    shape = (n_points, n_nodes)
+
+    def csr(data):
+        mat = sp.csr_matrix((data, idx, indptr), shape=shape)
+        mat.has_canonical_format = True
+        return mat
+
+    sf_phi = csr(phi)
+    sf_dphi = tuple(csr(dphi[a]) for a in range(dim)) if derivatives >= 1 else ()
+    sf_ddphi = {ab: csr(ddphi[u]) for u, ab in enumerate(hab)} if derivatives == 2 else None
+    return ShapeFunctions(sf_phi, sf_dphi, sf_ddphi, pl, int(order), kernel, cond, dilation)
+
+
+def _evaluate(nodes, points, Hn, box, order, dim, kid, derivatives, cond_max, m, parent, axis,
+              prod, d1idx, d2idx, d2coef, hab_a, hab_b, hab):
+    """The pairs and the MLS kernel's output at every point (status per point, no raising)."""
+    n_nodes, n_points = nodes.shape[0], points.shape[0]
     pl = _neighbors.cross_pairs(points, nodes, Hn, box=box)
     npairs = pl.npairs
     small = max(npairs, n_nodes, n_points + 1) < np.iinfo(np.int32).max
@@ -671,25 +734,104 @@ def shape_functions(nodes, points, H, order: int = 1, kernel: str = "cubic", der
         _mls_kernel(pl.indptr, pl.indices, pl.dx, pl.r, Hn, kid, float(_kernels.SIGMA[kid, dim - 1]),
                     m, parent, axis, prod, d1idx, d2idx, d2coef, hab_a, hab_b, int(derivatives),
                     float(cond_max), nchunks, phi, dphi, ddphi, idx, cond, status)
-    if np.any(status != _STATUS_OK):
-        _raise_bad(status, cond, pl.counts(), points, nodes, Hn, box, order, dim, m, cond_max)
+    return pl, phi, dphi, ddphi, idx, cond, status
 
-    # The matrices share one canonical (rows sorted by node) index structure, made read-only so
-    # an in-place structural change (eliminate_zeros, ...) of one cannot corrupt the others.
-    indptr = pl.indptr.astype(idt)
-    for a in (idx, indptr):
-        a.flags.writeable = False
-    shape = (n_points, n_nodes)
 
-    def csr(data):
-        mat = sp.csr_matrix((data, idx, indptr), shape=shape)
-        mat.has_canonical_format = True
-        return mat
+#: rounds of dilation before shape_functions(grow=True) gives up and raises
+GROW_ROUNDS = 4
+#: a dilated point sits at this fraction of the support of its 2m-th closest node (relative to
+#: its radius); the cubic spline's weight there is 1.6% of its peak
+GROW_AT = 0.8
+#: dilations are rounded up to powers of this factor (points sharing one are evaluated together)
+GROW_STEP = 1.25
 
-    sf_phi = csr(phi)
-    sf_dphi = tuple(csr(dphi[a]) for a in range(dim)) if derivatives >= 1 else ()
-    sf_ddphi = {ab: csr(ddphi[u]) for u, ab in enumerate(hab)} if derivatives == 2 else None
-    return ShapeFunctions(sf_phi, sf_dphi, sf_ddphi, pl, int(order), kernel, cond)
+
+def support_dilation(nodes, points, H, box, want):
+    """Per point, the factor f_p >= 1 by which every node support must be dilated for ``want``
+    nodes to cover the point at no more than GROW_AT of their (dilated) radius.
+
+    Among the point's 4 ``want`` nearest nodes (minimum image; scipy's cKDTree), f_p is the
+    ``want``-th smallest of d_pI / H_I over GROW_AT. A common factor at a point leaves the MLS
+    functions there those of the dilated weights W(r, f_p H_I): the kernel's normalisation
+    f_p^-d multiplies every weight alike and cancels in A^-1 B, so the moment matrix stays as well
+    conditioned as the geometry allows. (Growing each node's own radius instead would shrink
+    that node's weight at every point, its own included, by the normalisation: measured on the
+    Keplerian disc, Phi then became singular, sigma_min 7e-8.)
+    """
+    from scipy.spatial import cKDTree
+    nodes = np.asarray(nodes, float)
+    points = np.asarray(points, float)
+    k = min(4 * int(want), nodes.shape[0])
+    want = min(int(want), k)
+    if points.shape[0] == 0 or k < 1:
+        return np.ones(points.shape[0])
+    if box is not None and box.periodic.any():
+        size = np.where(box.periodic, box.length, 2.0 * box.length)
+        top = np.nextafter(size, 0)
+        tree = cKDTree(np.clip(nodes - box.lo, 0.0, top), boxsize=size)
+        d, j = tree.query(np.clip(points - box.lo, 0.0, top), k=k)
+    else:
+        d, j = cKDTree(nodes).query(points, k=k)
+    d = np.asarray(d).reshape(points.shape[0], k)
+    j = np.asarray(j).reshape(points.shape[0], k)
+    ratio = np.sort(d / H[j], axis=1)[:, want - 1]
+    return np.maximum(1.0, ratio / GROW_AT)
+
+
+def _grow(out, nodes, points, Hn, box, order, dim, kid, cond_max, m, parent, axis, prod, d1idx,
+          d2idx, d2coef, hab_a, hab_b, hab):
+    """Re-evaluate the points the kernel refused with dilated supports (support_dilation), in
+    groups of one dilation (rounded up to powers of GROW_STEP), and splice their rows in."""
+    pl, phi, _, _, idx, cond, status = out
+    n_points = points.shape[0]
+    dilation = np.ones(n_points)
+    cap = np.inf
+    if box is not None and box.periodic.any():
+        cap = 0.5 * float(box.length[box.periodic].min()) * (1.0 - 1e-9)
+    bad = np.flatnonzero(status != _STATUS_OK)
+    if bad.size == 0:
+        return out, dilation
+    f = support_dilation(nodes, points[bad], Hn, box, 2 * m)
+    rows = {}
+    for _ in range(GROW_ROUNDS):
+        f = GROW_STEP ** np.ceil(np.log(f) / np.log(GROW_STEP) - 1e-9)
+        still = []
+        for fk in np.unique(f):
+            sel = bad[f == fk]
+            sub = _evaluate(nodes, points[sel], np.minimum(Hn * fk, cap), box, order, dim, kid, 0,
+                            cond_max, m, parent, axis, prod, d1idx, d2idx, d2coef, hab_a, hab_b,
+                            hab)
+            spl, sphi, _, _, sidx, scond, sstat = sub
+            for q, pnt in enumerate(sel):
+                a, b = spl.indptr[q], spl.indptr[q + 1]
+                rows[int(pnt)] = (spl.indices[a:b], spl.dx[a:b], spl.r[a:b], sphi[a:b],
+                                  sidx[a:b])
+                cond[pnt], status[pnt], dilation[pnt] = scond[q], sstat[q], fk
+            still.append(sel[sstat != _STATUS_OK])
+        bad = np.concatenate(still)
+        if bad.size == 0:
+            break
+        f = dilation[bad] * GROW_STEP ** 2
+    # splice: rows in order, the grown ones from their own evaluation
+    counts = np.diff(pl.indptr)
+    grown = np.fromiter(rows, dtype=np.int64, count=len(rows))
+    counts[grown] = [rows[g][0].size for g in grown.tolist()]
+    indptr = np.zeros(n_points + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    keep = np.ones(n_points, dtype=bool)
+    keep[grown] = False
+    row_of = np.repeat(np.arange(n_points), np.diff(pl.indptr))
+    kp = keep[row_of]
+    parts = [(pl.indices[kp], pl.dx[kp], pl.r[kp], phi[kp], idx[kp], row_of[kp])]
+    for g in grown.tolist():
+        ind, dx, r, ph, ix = rows[g]
+        parts.append((ind, dx, r, ph, ix, np.full(ind.size, g)))
+    cols = [np.concatenate([p[c] for p in parts]) for c in range(6)]
+    order_ = np.argsort(cols[5], kind="stable")
+    ind, dx, r, ph, ix = (c[order_] for c in cols[:5])
+    new = _neighbors.PairList(indptr, ind, dx, r)
+    return (new, ph, np.empty((0, 0)), np.empty((0, 0)), ix.astype(idx.dtype, copy=False), cond,
+            status), dilation
 
 
 def approximate(sf: ShapeFunctions, values):

@@ -96,6 +96,38 @@ def test_operator_identities_on_jittered_sets(dim, n):
     assert err < 1e-12
 
 
+
+def test_a_vacuum_bordered_set_is_refused_with_the_cause_and_grow_closes_its_cells():
+    """The Keplerian disc fills an annulus of its periodic box: the Voronoi cells of its edge
+    particles reach the box corners. The default refuses with the cause (the farthest face
+    point, its distance from every particle); grow=True dilates the supports at the uncovered
+    face points, and the SCNI identities then hold on every cell: closure and the column sums
+    to round-off, the linear patch test on the cells with no dilated face point."""
+    prob = problems.get("shear", dim=2, n=24)
+    with pytest.raises(ValueError, match=r"do not fill the box.*reaches x = .*from the nearest "
+                                         r"particle.*grow=True"):
+        hydro.run(prob, scheme="efg", progress=False, max_steps=1)
+    x, box = prob.x, prob.box
+    N = x.shape[0]
+    V = prob.m / prob.rho
+    H = 2.0 * np.sqrt(V)
+    ops = Operators(x, H, box, prob.m, 1, "cubic", "lu", 1e-10, 100, grow=True)
+    nq = ops.faces.qp.shape[0]
+    dil = ops.dilation[N:N + nq]
+    assert dil.max() > 4.0 and np.mean(dil > 1.0) > 0.1     # the corners: dilated, not refused
+    area = ops.faces.area.max()
+    rows = max(np.abs(b @ np.ones(N)).max() for b in ops.B) / area
+    cols = max(np.abs(b.T @ np.ones(N)).max() for b in ops.B) / area
+    assert rows < 1e-11 and cols < 1e-13
+    face_dilated = np.zeros(ops.faces.n_faces, bool)
+    face_dilated[ops.faces.qface[dil > 1.0]] = True
+    touched = np.zeros(N, bool)
+    touched[ops.faces.owner[face_dilated]] = touched[ops.faces.neigh[face_dilated]] = True
+    A = np.array([[1.0, 2.0], [3.0, 4.0]])
+    D = sum(ops.B[a] @ (x @ A.T)[:, a] for a in range(2))
+    err = np.abs(D[~touched] - np.trace(A) * ops.vol[~touched]).max() / V.mean()
+    assert (~touched).sum() > 0.5 * N and err < 1e-11
+
 @pytest.mark.parametrize("dim,n", [(1, 64), (2, 20)])
 def test_uniform_pressure_exerts_no_force_on_a_jittered_set(dim, n):
     x, box = jittered(dim, n)

@@ -331,3 +331,55 @@ def test_input_errors():
         mls.shape_functions(nodes, pts, 0.4, derivatives=3)
     with pytest.raises(ValueError, match="unknown kernel"):
         mls.shape_functions(nodes, pts, 0.4, kernel="gauss")
+
+
+# ------------------------------------------------------------ sparse points: dilated supports
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(dim=st.sampled_from([1, 2]), order=st.sampled_from([1, 2]), periodic=st.booleans(),
+       seed=st.integers(0, 2**31), n=st.integers(24, 60))
+def test_grow_serves_every_point_and_leaves_the_served_ones_bitwise(dim, order, periodic, seed, n):
+    """Nodes in one corner of the box, points anywhere: grow=True builds a basis at every point
+    that reproduces the basis' polynomials (relative to the point, minimum image) to 1e-10 of
+    the dilated support, and every point the given H serves keeps its row bitwise."""
+    rng = np.random.default_rng(seed)
+    box = Box([0.0] * dim, [1.0] * dim, periodic=[periodic] * dim)
+    nodes = rng.uniform(0.0, 0.7, (n, dim))
+    pts = rng.uniform(0.0, 1.0, (25, dim))
+    H = 2.5 * (0.7 ** dim / n) ** (1.0 / dim)
+    sf = mls.shape_functions(nodes, pts, H, order=order, derivatives=0, box=box, grow=True)
+    rows = _rows(sf)
+    d = box.minimum_image(nodes[sf.pairs.indices] - pts[rows])
+    scale = (H * sf.dilation)[rows]
+    # round-off grows with the moment matrix's condition (extrapolation far from every node,
+    # or a point two nodes barely cover): 1e-14 cond, at least 1e-13
+    tol = 1e-14 * np.maximum(sf.cond, 10.0)
+    assert np.all(np.abs(_row_sum(sf, sf.phi.data) - 1.0) < tol)
+    for e in mls.exponents(order, dim)[1:]:
+        mono = np.prod((d / scale[:, None]) ** e, axis=1)
+        assert np.all(np.abs(_row_sum(sf, sf.phi.data * mono)) < tol)
+    assert np.all(sf.dilation >= 1.0)
+    served = np.flatnonzero(sf.dilation == 1.0)
+    if served.size:
+        ref = mls.shape_functions(nodes, pts[served], H, order=order, derivatives=0, box=box)
+        sub = sf.phi[served]
+        assert np.array_equal(sub.indptr, ref.phi.indptr)
+        assert np.array_equal(sub.indices, ref.phi.indices)
+        assert np.array_equal(sub.data, ref.phi.data)
+
+
+def test_grow_refuses_derivatives_and_a_set_it_cannot_serve():
+    nodes = np.column_stack([np.linspace(0, 0.3, 8), np.zeros(8)])    # all on a line
+    with pytest.raises(ValueError, match="grow=True needs derivatives=0"):
+        mls.shape_functions(nodes, [[0.9, 0.9]], 0.1, grow=True)
+    with pytest.raises(ValueError, match=r"grow=True: point 0 .* could not be served.*dilated"):
+        mls.shape_functions(nodes, [[0.9, 0.9]], 0.1, grow=True, derivatives=0)
+    per = Box([0.0, 0.0], [1.0, 1.0], periodic=[True, True])     # out of reach: the cap
+    few = np.array([[0.0, 0.0], [0.05, 0.0], [0.0, 0.05], [0.05, 0.05]])
+    with pytest.raises(ValueError, match="half the periodic box length"):
+        mls.shape_functions(few, [[0.5, 0.5]], 0.1, grow=True, derivatives=0, box=per, order=2)
+    # the dilation: the point sits at GROW_AT of the dilated radius of its 2m-th closest node
+    x = np.arange(10.0)[:, None]
+    sf = mls.shape_functions(x, [[20.0]], 1.5, order=1, derivatives=0, grow=True)
+    f = 1.5 * sf.dilation[0]                      # the 4th closest node is 14 away
+    assert 14.0 / mls.GROW_AT <= f < 14.0 / mls.GROW_AT * mls.GROW_STEP
+    assert sf.phi @ x[:, 0] == pytest.approx([20.0], abs=1e-10)

@@ -111,7 +111,7 @@ class Operators:
         return np.maximum(floor, np.maximum.reduceat(v2, self._inc_start))
 
     def __init__(self, x, H, box, m, order, kernel, mass, tol, maxiter, precond=None,
-                 cond=False, subcells=False):
+                 cond=False, subcells=False, grow=False):
         n = x.shape[0]
         self.x = x
         self.H = H
@@ -127,8 +127,10 @@ class Operators:
         if subcells and self.faces.vpts is not None:
             parts.append(self.faces.vpts)
         pts = np.concatenate(parts)
-        both = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
-                                   box=box).phi
+        sf = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
+                                 box=box, grow=grow)
+        both = sf.phi
+        self.dilation = sf.dilation
         self.phi = both[:n]
         psi = both[n:n + nq]
         t2 = time.perf_counter()
@@ -158,6 +160,24 @@ class Operators:
             self.solver.lu_cond()
         tm["precond"] = time.perf_counter() - t3
         self.times = tm
+
+
+def _vacuum_point(x, H, box):
+    """(position, distance to the nearest particle, that distance over its support) of the
+    cell-face point farthest outside every support, or None when every face point is covered
+    (the basis failed for another reason: too small a support for the order)."""
+    from meshless import neighbors
+    pts = efg_cells.cells(x, box).qp
+    counts = neighbors.cross_pairs(pts, x, H, box=box).counts()
+    out = np.flatnonzero(counts == 0)
+    if out.size == 0:
+        return None
+    from scipy.spatial import cKDTree
+    size = box.length
+    tree = cKDTree(np.clip(x - box.lo, 0.0, np.nextafter(size, 0)), boxsize=size)
+    d, j = tree.query(np.clip(pts[out] - box.lo, 0.0, np.nextafter(size, 0)))
+    k = int(np.argmax(d / H[j]))
+    return pts[out[k]].tolist(), float(d[k]), float(d[k] / H[j[k]])
 
 
 def smallest_singular_value(phi, iterations=40):
@@ -268,6 +288,14 @@ class EFG(Scheme):
         velocities (:mod:`~meshless.hydro.efg.limiter`, sec. 11.3); "none": the raw jump.
     limit_quadratic : bool
         The quadratic term uses the limited jump too (True).
+    grow : bool
+        Where the particles are sparse (a vacuum-bordered flow: the Keplerian disc's empty
+        centre and corners), a face point that too few supports cover sees every support
+        dilated until its basis can be built (``meshless.mls.shape_functions(grow=True)``); a
+        set that needs no dilation is unchanged. False (the default) refuses such a set: the
+        shape functions are then built, but the Voronoi cells of the edge particles still reach
+        into the vacuum and their volume rates are extrapolated there (measured on the disc
+        at n = 32: a negative volume in the first step; docs/methods/efg-hydro.md).
     """
 
     name = "efg"
@@ -280,7 +308,7 @@ class EFG(Scheme):
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
                 "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
-                "limiter": None, "limit_quadratic": True}
+                "limiter": None, "limit_quadratic": True, "grow": False}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -421,7 +449,20 @@ class EFG(Scheme):
             else:
                 st.V = efg_cells.cells(st.x, self.box).volume.copy()
             st.H = self._support(st.V)
-            ops = self._build(sim, st.x, st.V)
+            try:
+                ops = self._build(sim, st.x, st.V)
+            except ValueError as exc:
+                gap = _vacuum_point(st.x, st.H, self.box) if "MLS order" in str(exc) else None
+                if gap is None:
+                    raise
+                raise ValueError(
+                    f"efg: the particles do not fill the box. The Voronoi cells tile the whole "
+                    f"periodic box, so a cell face reaches x = {gap[0]} ({gap[1]:.3g} from the "
+                    f"nearest particle, {gap[2]:.3g} supports away), where no support covers it "
+                    f"and the MLS basis cannot be built. efg has no free surface or vacuum "
+                    f"boundary yet: fill the box, or use another scheme (grow=True dilates the "
+                    f"supports there, but the cells still reach into the vacuum). The MLS "
+                    f"error: {exc}") from None
             if self.hourglass > 0:
                 ex["efg_xi"] = np.zeros_like(st.x)
                 # the initial arrangement is the reference of the subzonal strains: xi = 0 at t = 0
@@ -449,7 +490,7 @@ class EFG(Scheme):
     def _build(self, sim, x, V, precond=None, cond=True):
         ops = Operators(np.array(x), self._support(V), self.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
-                        cond=cond, subcells=self.hourglass > 0)
+                        cond=cond, subcells=self.hourglass > 0, grow=bool(self.params["grow"]))
         for k, v in ops.times.items():
             self.timers[k] = self.timers.get(k, 0.0) + v
         self._builds += 1
