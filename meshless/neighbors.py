@@ -825,7 +825,72 @@ def cross_pairs(points, nodes, H_nodes, box: Box | None = None, max_cells: int =
         return _cross_pairs_1d_sorted(points, nodes, Hn, box)
     xq3 = np.zeros((points.shape[0], 3))
     xq3[:, :dim] = points
-    return _run_search(xq3, np.zeros(points.shape[0]), xs3, Hn, 2, lo3, L3, per3, dim, max_cells, same=False)
+    levels = _support_levels(Hn)
+    if len(levels) == 1:
+        return _run_search(xq3, np.zeros(points.shape[0]), xs3, Hn, 2, lo3, L3, per3, dim,
+                           max_cells, same=False)
+    parts = []
+    for sel in levels:
+        pl = _run_search(xq3, np.zeros(points.shape[0]), np.ascontiguousarray(xs3[sel]),
+                         np.ascontiguousarray(Hn[sel]), 2, lo3, L3, per3, dim, max_cells,
+                         same=False)
+        parts.append((sel, pl))
+    return _merge_rows(parts, points.shape[0], dim)
+
+
+#: the scatter search splits the nodes into levels of support radius (within a factor 2 of one
+#: another) once the radii spread more than this: one cell grid per level, each as fine as its
+#: radii allow (one grid of the largest radius visits ~4^d times the candidates per halving of
+#: H; the efg sharp KH at contrast 10, H spread 3.2: 4.5x faster)
+LEVEL_SPREAD = 2.0
+#: at most this many levels (smaller radii share the last one)
+MAX_LEVELS = 6
+
+
+def _support_levels(H):
+    """Node index sets of the support levels H in (Hmax / 2^(k+1), Hmax / 2^k] (one set when the
+    radii spread less than LEVEL_SPREAD)."""
+    if H.size == 0:
+        return [np.arange(0)]
+    hmax, hmin = float(H.max()), float(H.min())
+    if not hmax < LEVEL_SPREAD * hmin:
+        k = np.minimum(np.floor(np.log2(hmax / H)).astype(np.int64), MAX_LEVELS - 1)
+        sets = [np.flatnonzero(k == lev) for lev in range(int(k.max()) + 1)]
+        sets = [s_ for s_ in sets if s_.size]
+        if len(sets) > 1:
+            return sets
+    return [np.arange(H.size)]
+
+
+def _merge_rows(parts, n_rows, dim):
+    """One PairList from per-level lists of the same rows ((node subset, list) pairs, indices
+    local to the subset): row p holds the pairs of every level, level by level."""
+    counts = np.zeros(n_rows, dtype=np.int64)
+    for _, pl in parts:
+        counts += np.diff(pl.indptr)
+    indptr = np.zeros(n_rows + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    npairs = int(indptr[-1])
+    indices, dx, r = _output_arrays(npairs, dim, True)
+    fill = indptr[:-1].copy()
+    for sel, pl in parts:
+        _append_rows(fill, pl.indptr, pl.indices, pl.dx, pl.r, sel, indices, dx, r)
+    return PairList(indptr, indices, dx, r)
+
+
+@njit(cache=True)
+def _append_rows(fill, indptr, indices, dx, r, sel, out_i, out_dx, out_r):
+    """Append each row of one level's list at ``fill[row]`` (advanced), node ids through sel."""
+    dim = dx.shape[1]
+    for p in range(indptr.shape[0] - 1):
+        w = fill[p]
+        for k in range(indptr[p], indptr[p + 1]):
+            out_i[w] = sel[indices[k]]
+            for a in range(dim):
+                out_dx[w, a] = dx[k, a]
+            out_r[w] = r[k]
+            w += 1
+        fill[p] = w
 
 
 # ------------------------------------------------ pair primitives and the H solver

@@ -137,6 +137,40 @@ def test_1d_cross_pairs_sort_has_the_pairs_of_the_cell_search(n, npts, box_kind,
         assert srt.npairs == int(np.count_nonzero(d * d < H * H))
 
 
+
+@settings(max_examples=30, deadline=None)
+@given(dim=hs.sampled_from([2, 3]), periodic=hs.booleans(), seed=hs.integers(0, 2**31),
+       spread=hs.floats(1.0, 40.0))
+def test_cross_pairs_support_levels_match_one_grid(dim, periodic, seed, spread):
+    """Supports spread over several factors of 2 are searched level by level (one grid per
+    level): the same pairs as one grid of the largest radius, bitwise the same dx and r."""
+    rng = np.random.default_rng(seed)
+    nodes = rng.random((300, dim))
+    pts = rng.random((200, dim))
+    H = 0.04 * np.where(nodes[:, 0] > 0.5, spread ** (1.0 / dim), 1.0) * rng.uniform(0.8, 1.2, 300)
+    H = np.minimum(H, 0.45)
+    box = Box([0.0] * dim, [1.0] * dim, periodic=periodic)
+    lev = neighbors.cross_pairs(pts, nodes, H, box=box)
+    keep = neighbors.LEVEL_SPREAD
+    try:
+        neighbors.LEVEL_SPREAD = np.inf                  # one grid of the largest radius
+        one = neighbors.cross_pairs(pts, nodes, H, box=box)
+    finally:
+        neighbors.LEVEL_SPREAD = keep
+    assert np.array_equal(lev.indptr, one.indptr)
+    for p in range(len(pts)):
+        a, b = slice(lev.indptr[p], lev.indptr[p + 1]), slice(one.indptr[p], one.indptr[p + 1])
+        oa, ob = np.argsort(lev.indices[a]), np.argsort(one.indices[b])
+        assert np.array_equal(lev.indices[a][oa], one.indices[b][ob])
+        assert np.array_equal(lev.dx[a][oa], one.dx[b][ob])
+        assert np.array_equal(lev.r[a][oa], one.r[b][ob])
+    d = pts[:, None, :] - nodes[None, :, :]
+    if periodic:
+        d -= np.round(d)
+    assert lev.npairs == int(np.count_nonzero((d * d).sum(-1) < H * H))
+    if H.max() >= neighbors.LEVEL_SPREAD * H.min():
+        assert len(neighbors._support_levels(H)) > 1
+
 def test_1d_cross_pairs_strategy_errors():
     x = np.linspace(0.0, 1.0, 5)[:, None]
     with pytest.raises(ValueError, match="strategy must be"):
