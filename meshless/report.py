@@ -423,6 +423,68 @@ def _timing_line(data):
     return f"study all took {rec['seconds'] / 60:.1f} min ({', '.join(parts)})"
 
 
+def case_time(data):
+    """Where the studies' time went: the recorded seconds of each case (its own run time, one
+    numba thread a worker) summed per method and per study, over the cases the last
+    ``meshless study all`` ran (its quick or full grid; every cached case of the study's
+    current version when there is no record or the study does not import).
+
+    Returns ``{"total": s, "by_method": {method: s}, "by_study": {study: s}}`` (methods by
+    the case's ``scheme`` or ``method`` parameter, "other" for cases that name neither), or
+    None when no case was found."""
+    from meshless.study import _study_cases
+    rec = data.get("study_all") or {}
+    quick = bool(rec.get("quick", True))
+    by_method, by_study = {}, {}
+    for st in data["studies"]:
+        folder = pathlib.Path(data["out"]) / st["name"] / "cases"
+        if not folder.is_dir():
+            continue
+        mod = data.get("modules", {}).get(st["name"])
+        want, version, check = None, None, mod is not None
+        if mod is not None:
+            try:
+                _, version, _, hashes = _study_cases(mod, quick)
+                want = set(hashes) if rec else None
+            except Exception:   # noqa: BLE001 - a broken grid: fall back to every case
+                want = None
+        for f in sorted(folder.glob("*.json")):
+            if want is not None and f.stem not in want:
+                continue
+            try:
+                doc = json.loads(f.read_text())
+                sec = float(doc["seconds"])
+                params = doc.get("params") or {}
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+            if (check and doc.get("version") != version) or not _finite(sec):
+                continue
+            m = params.get("scheme") or params.get("method") or "other"
+            by_method[str(m)] = by_method.get(str(m), 0.0) + sec
+            by_study[st["name"]] = by_study.get(st["name"], 0.0) + sec
+    if not by_study:
+        return None
+    return {"total": sum(by_study.values()), "by_method": by_method, "by_study": by_study}
+
+
+def _case_time_md(data):
+    ct = case_time(data)
+    if ct is None:
+        return []
+    tot = ct["total"]
+    rows = sorted(ct["by_method"].items(), key=lambda kv: -kv[1])
+    out = ["## Where the time went", "",
+           f"The cases of these results took {tot / 60:.1f} CPU min in all (each case's own "
+           "run time, summed; `meshless study all` runs them on the machine's cores at once, "
+           "so its wall time is shorter). By method (the case's scheme, or its method for the "
+           "grid and Galerkin studies):", "", "| method | CPU min | share |", "|---|---|---|"]
+    out += [f"| {m} | {v / 60:.2f} | {100 * v / tot:.1f}% |" for m, v in rows]
+    out += ["", "By study:", "", "| study | CPU min | share |", "|---|---|---|"]
+    out += [f"| {k} | {v / 60:.2f} | {100 * v / tot:.1f}% |"
+            for k, v in sorted(ct["by_study"].items(), key=lambda kv: -kv[1])]
+    return out + [""]
+
+
 def render_markdown(data):
     """The text of ``report.md``."""
     lines = ["# meshless results", "",
@@ -449,6 +511,7 @@ def render_markdown(data):
             lines += [s["description"], ""]
         if s["section"]:
             lines += [s["section"].rstrip(), ""]
+    lines += _case_time_md(data)
     if data.get("warnings"):
         lines += ["## Warnings", "", "Inputs the report could not use (left out):", ""]
         lines += [f"- {_md_escape(w)}" for w in data["warnings"]] + [""]
@@ -658,6 +721,9 @@ def render_html(data):
             body.append(f"<p>{e(s['description'])}</p>")
         if s["section"]:
             body.append(_md_to_html(s["section"], pathlib.Path(data["out"]), warn))
+    ct_md = _case_time_md(data)
+    if ct_md:
+        body.append(_md_to_html("\n".join(ct_md), pathlib.Path(data["out"]), warn))
     if data.get("warnings"):
         body.append("<h2 id='warnings'>Warnings</h2><p>Inputs the report could not use (left "
                     "out):</p><ul class='note'>"

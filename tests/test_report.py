@@ -113,6 +113,38 @@ def test_study_all_ends_with_the_report_and_its_wall_time(tmp_path, capsys):
     assert rec["studies"] == ["alpha", "beta"] and rec["seconds"] > 0
 
 
+
+def test_the_report_says_where_the_time_went(reduced):
+    """The cases' recorded seconds summed per method and per study (issue 19: efg's share of
+    the study time): planted seconds come back as the table's CPU minutes and shares; a case
+    of an older version of the study, or outside the grid the last study all ran, is left out."""
+    d, out = reduced
+    cases = sorted((out / "alpha" / "cases").glob("*.json"))
+    assert len(cases) == 2
+    for f, (scheme, sec) in zip(cases, [("efg", 90.0), ("ssph", 30.0)]):
+        doc = json.loads(f.read_text())
+        doc["params"]["scheme"], doc["seconds"] = scheme, sec
+        f.write_text(json.dumps(doc))
+    stale = json.loads(cases[0].read_text())
+    stale["version"], stale["seconds"] = "old", 1e6
+    (cases[0].parent / "0stale.json").write_text(json.dumps(stale))
+    data = report.gather(out, d)
+    ct = report.case_time(data)
+    assert ct["by_method"] == {"efg": 90.0, "ssph": 30.0} and ct["total"] == 120.0
+    assert ct["by_study"] == {"alpha": 120.0}
+    report.write_report(out, d)
+    md = (out / "report.md").read_text()
+    assert "The cases of these results took 2.0 CPU min" in md
+    head, rows = _md_table(md[md.index("## Where the time went"):], "method")
+    assert head == ["method", "CPU min", "share"]
+    assert rows == [["efg", "1.50", "75.0%"], ["ssph", "0.50", "25.0%"]]
+    assert "Where the time went" in (out / "report.html").read_text()
+    # with a study all record, only the cases of its grid count (a full-only case drops out)
+    report.record_study_all(out, 60.0, ["alpha"], quick=True)
+    extra = json.loads(cases[1].read_text())
+    (cases[0].parent / "ffffffff.json").write_text(json.dumps({**extra, "seconds": 500.0}))
+    assert report.case_time(report.gather(out, d))["total"] == 120.0
+
 # ------------------------------------------------------------------ README block
 
 def _readme_copy(tmp_path):
