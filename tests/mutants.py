@@ -148,6 +148,12 @@ MUTANTS = [
            "    return E ** pE * H ** -pH",
            ("tests/test_hydro_schemes.py::test_ydisph_warm_start_predictor",),
            "ydisph's predicted warm start scales with the wrong power of H (a worse start)"),
+    Mutant("schemes-ydisph-stored-weights-self-pair", "meshless/hydro/sph/volume_element.py",
+           "                if w != 0.0:\n                    sy += Z[indices[p]] * w",
+           "                if w != 0.0 and indices[p] != i:\n                    sy += Z[indices[p]] * w",
+           ("tests/test_hydro_schemes.py::test_ydisph_relaxation_pass_from_stored_weights_is_bitwise",
+            "tests/test_hydro_schemes.py::test_ydisph_warm_start_predictor"),
+           "ydisph's cached relaxation pass drops the self term of y (a wrong fixed point)"),
     # ---- Riemann solver
     Mutant("riemann-shock-A-coefficient", "meshless/reference/riemann.py",
            "        a = 2.0 / ((g + 1.0) * rho_k)\n        b = (g - 1.0) / (g + 1.0) * p_k\n"

@@ -169,6 +169,38 @@ def test_ydisph_chebyshev_fewer_passes_same_fixed_point(alpha):
         Simulation(random_problem(), "ydisph", neighbours=20, chebyshev="yes")
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_ydisph_relaxation_pass_from_stored_weights_is_bitwise(dim):
+    """ydisph's relaxation passes after the first sum Z_j w_ij from the kernel values the first
+    pass stored (``_density`` mode 0 with the buffer, then mode -1): bitwise the y of a pass
+    that evaluates the kernel, on a Verlet list with a skin (pairs outside H_i store 0) and for
+    a Z the stored pass never saw."""
+    from meshless import kernels, neighbors
+    from meshless.hydro.sph.volume_element import _box_arrays, _density
+    rng = np.random.default_rng(dim)
+    n = {1: 60, 2: 300, 3: 600}[dim]
+    box = Box([0.0] * dim, [1.0] * dim, periodic=True)
+    x = rng.random((n, dim))
+    H = (12.0 / n) ** (1.0 / dim) * rng.uniform(0.8, 1.3, n)
+    pl = neighbors.pairs(x, 1.3 * H, box=box, mode="symmetric", geometry=False)
+    L, per = _box_arrays(box, dim)
+    kid = kernels.kernel_id("wendland_c4")
+    v = np.zeros((n, dim))
+    Z1, Z2 = rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n)
+    s = [np.empty(n) for _ in range(7)]
+
+    def y_of(Z, mode, store):
+        y = np.empty(n)
+        _density(x, v, H, Z, Z, Z, pl.indptr, pl.indices, L, per, kid, mode, y, *s[1:], store)
+        return y
+
+    buf = np.full(pl.npairs, np.nan)
+    first = y_of(Z1, 0, buf)
+    assert np.array_equal(first, y_of(Z1, 0, np.empty(0)))     # storing changes nothing
+    assert np.mean(buf == 0.0) > 0.2                             # the skin: stored zeros
+    for Z in (Z1, Z2):
+        assert np.array_equal(y_of(Z, -1, buf), y_of(Z, 0, np.empty(0)))
+
 @pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])
 def test_ydisph_warm_start_predictor(alpha):
     """warm="predict" (flavour.warm_scale: the local fixed point Z ~ E^alpha n^(alpha - 1)

@@ -122,8 +122,11 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
         converged = False
         om = 1.0                            # the Chebyshev weight omega_k (1: plain Richardson)
         for k in range(1, kmax + 1):
-            _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, 0, y, dy, yt, dyts, divv,
-                     curl, ym, dwp[:0])
+            # the first pass stores the kernel values w_ij in dwp (free until the last pass
+            # below), the others only sum Z_j w_ij (a caller without the buffer: all evaluate)
+            _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid,
+                     0 if k == 1 or dwp.shape[0] == 0 else -1, y, dy, yt, dyts, divv, curl, ym,
+                     dwp)
             res = 0.0
             finite = True
             for i in range(n):

@@ -45,15 +45,29 @@ __all__ = ["density_sums", "grad_h", "forces", "implicit_volume", "ImplicitVolum
 @njit(parallel=True, cache=True)
 def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, dyt, div, curl, ym,
              dwp):
-    """mode 0: y only; 1: y, dy/dH, yt, dyt/dH and the mass density ym; 2: also div v, |curl v|.
+    """mode 0: y only; 1: y, dy/dH, yt, dyt/dH and the mass density ym; 2: also div v, |curl v|;
+    -1: y only, from the kernel values a mode-0 pass stored in ``dwp`` at the same x and H.
 
-    ``dwp`` (one entry per pair, or empty): w'(r_ij / H_i) of every pair of row i with
-    r_ij < H_i, 0 for the others, for the force pass at the same x and H (:func:`_force`).
+    ``dwp`` (one entry per pair, or empty): with mode >= 1, w'(r_ij / H_i) of every pair of
+    row i with r_ij < H_i, 0 for the others, for the force pass at the same x and H
+    (:func:`_force`); with mode 0, w(r_ij / H_i) (0 outside), for later mode -1 passes (ydisph's
+    relaxation: each pass after the first is y_i = sum_j Z_j w_ij, no kernel evaluation). A
+    mode -1 pass adds the same products in the same order as mode 0 (a zero weight adds
+    nothing either way), so its y is bitwise that of a mode 0 pass.
     """
     keep = dwp.shape[0] > 0
     n, dim = x.shape
-    iL = 1.0 / L
     sig = SIGMA[kid, dim - 1]
+    if mode < 0:
+        for i in prange(n):
+            sy = 0.0
+            for p in range(indptr[i], indptr[i + 1]):
+                w = dwp[p]
+                if w != 0.0:
+                    sy += Z[indices[p]] * w
+            y[i] = sig / _powd(H[i], dim) * sy
+        return
+    iL = 1.0 / L
     for i in prange(n):
         Hi = H[i]
         Hi2 = Hi * Hi
@@ -81,8 +95,11 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
             q = r * ih
             w, dw = shape(kid, dim, q)
             if keep:
-                # the force pass's own test is r < H_i (not r^2 < H_i^2): the same value
-                dwp[p] = dw if r < Hi else 0.0
+                if mode == 0:
+                    dwp[p] = w
+                else:
+                    # the force pass's own test is r < H_i (not r^2 < H_i^2): the same value
+                    dwp[p] = dw if r < Hi else 0.0
             sy += Z[j] * w
             if mode > 0:
                 wh = dim * w + q * dw           # dW/dH = -ndw * wh
