@@ -117,6 +117,9 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
         for i in range(n):
             if ratio[i] > 0.0:
                 Z[i] = ratio[i] * warm_scale(E[i], H[i], pE, pH)
+        Ea = yt                             # E^alpha, fixed over the passes (yt is scratch
+        for i in range(n):                  # until the last pass below)
+            Ea[i] = E[i] if a == 1.0 else E[i] ** a
         res = np.inf
         k = 0
         converged = False
@@ -131,9 +134,9 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
             finite = True
             for i in range(n):
                 if a == 1.0:
-                    g = E[i]
+                    g = Ea[i]
                 else:
-                    g = E[i] ** a * (Z[i] / y[i]) ** (1.0 - a)
+                    g = Ea[i] * (Z[i] / y[i]) ** (1.0 - a)
                 zr = (1.0 - w) * Z[i] + w * g      # the Richardson step
                 if not zr > 0.0:            # over-relaxation (w > 1) overshot zero: plain step
                     zr = g
