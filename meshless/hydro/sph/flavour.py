@@ -83,6 +83,36 @@ def warm_scale(E, H, pE, pH):
     return E ** pE * H ** pH
 
 
+@njit(cache=True, parallel=True)
+def relax_update(a, w, om, Ea, Z, y, ym, dy):
+    """One pass of ydisph's relaxation after its y (``density_stage``): the next iterate of
+    every particle into ``dy`` (scratch until the last density pass), from the Richardson step
+    Z (1 - w) + w E^alpha (Z / y)^(1 - alpha) and, with om != 1, the Chebyshev combination with
+    the iterate before (``ym``). Returns (max_i |Z^{k+1} - Z^k| / Z^k over the finite changes,
+    the number of particles whose change is not finite). Each particle is independent and the
+    residual is a maximum, so the rows run in parallel with the serial result bitwise."""
+    res = 0.0
+    nbad = 0
+    for i in prange(Z.shape[0]):
+        if a == 1.0:
+            g = Ea[i]
+        else:
+            g = Ea[i] * (Z[i] / y[i]) ** (1.0 - a)
+        zr = (1.0 - w) * Z[i] + w * g      # the Richardson step
+        if not zr > 0.0:            # over-relaxation (w > 1) overshot zero: plain step
+            zr = g
+        r = abs(zr - Z[i]) / Z[i]
+        zn = zr if om == 1.0 else om * zr + (1.0 - om) * ym[i]
+        if not zn > 0.0:            # the Chebyshev step overshot zero: Richardson's
+            zn = zr
+        if np.isfinite(r):
+            res = max(res, r)
+        else:
+            nbad += 1
+        dy[i] = zn
+    return res, nbad
+
+
 @njit(cache=True)
 def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax, indptr,
                   indices, L, per, kid, dmode, Z, y, dy, yt, dyts, divv, curl, ym, dwp, E,
@@ -130,26 +160,8 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
             _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid,
                      0 if k == 1 or dwp.shape[0] == 0 else -1, y, dy, yt, dyts, divv, curl, ym,
                      dwp)
-            res = 0.0
-            finite = True
-            for i in range(n):
-                if a == 1.0:
-                    g = Ea[i]
-                else:
-                    g = Ea[i] * (Z[i] / y[i]) ** (1.0 - a)
-                zr = (1.0 - w) * Z[i] + w * g      # the Richardson step
-                if not zr > 0.0:            # over-relaxation (w > 1) overshot zero: plain step
-                    zr = g
-                r = abs(zr - Z[i]) / Z[i]
-                zn = zr if om == 1.0 else om * zr + (1.0 - om) * ym[i]
-                if not zn > 0.0:            # the Chebyshev step overshot zero: Richardson's
-                    zn = zr
-                if not np.isfinite(r):
-                    finite = False
-                elif r > res:
-                    res = r
-                dy[i] = zn                  # the next iterate (dy is scratch until the pass)
-            if not finite:
+            res, nbad = relax_update(a, w, om, Ea, Z, y, ym, dy)
+            if nbad > 0:
                 stats[0] = k
                 return BAD_Z, -1
             if res < tol:
