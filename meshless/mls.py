@@ -556,12 +556,12 @@ def _raise_bad(status, cond, counts, points, nodes, Hn, box, order, dim, m, cond
                dilation=None):
     bad = np.flatnonzero(status != _STATUS_OK)
     p = int(bad[0])
+    others = f" ({bad.size - 1} other points fail too)" if bad.size > 1 else ""
     if dilation is not None:
         cap = ""
         if box is not None and box.periodic.any():
             cap = (f"; a support stops short of half the periodic box length "
                    f"({0.5 * float(box.length[box.periodic].min()):g})")
-        others = f" ({bad.size - 1} other points fail too)" if bad.size > 1 else ""
         raise ValueError(
             f"MLS order {order} in {dim}D, grow=True: point {p} at x = {points[p].tolist()} "
             f"could not be served{others}: with every support dilated {dilation[p]:.3g}x it saw "
@@ -592,7 +592,6 @@ def _raise_bad(status, cond, counts, points, nodes, Hn, box, order, dim, m, cond
     else:
         what = (f"has an ill-conditioned moment matrix (condition number {cond[p]:.3g} > "
                 f"cond_max = {cond_max:.3g})")
-    others = f" ({bad.size - 1} other points fail too)" if bad.size > 1 else ""
     raise ValueError(
         f"MLS order {order} in {dim}D: point {p} at x = {x.tolist()} {what}{others}: it saw {saw} "
         f"nodes whose support covers it, and the order-{order} basis needs at least {m} (not all on "
