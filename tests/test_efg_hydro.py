@@ -107,6 +107,8 @@ def test_a_vacuum_bordered_set_is_refused_with_the_cause_and_grow_closes_its_cel
     with pytest.raises(ValueError, match=r"do not fill the box.*reaches x = .*from the nearest "
                                          r"particle.*grow=True"):
         hydro.run(prob, scheme="efg", progress=False, max_steps=1)
+    with pytest.raises(ValueError, match=r"efg grow='yes' must be True or False"):
+        hydro.run(prob, scheme="efg", progress=False, max_steps=1, grow="yes")
     x, box = prob.x, prob.box
     N = x.shape[0]
     V = prob.m / prob.rho

@@ -423,6 +423,9 @@ class EFG(Scheme):
         m = np.asarray(sim.state.m, float)
         self._mass_contrast = bool(m.max() > 1.5 * m.min())
         self.limit_quadratic = bool(p["limit_quadratic"])
+        if not isinstance(p["grow"], (bool, np.bool_)):
+            raise ValueError(f"efg grow={p['grow']!r} must be True or False (dilate the MLS "
+                             "supports at face points no support covers)")
         self.cL, self.cQ = float(sim.av.alpha), float(sim.av.beta)
         self.balsara = bool(sim.av.balsara)
         if sim.av.switch is not None:
