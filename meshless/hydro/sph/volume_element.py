@@ -55,8 +55,11 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
     mode -1 pass adds the same products in the same order as mode 0, and + Z_j 0 = +0 for a
     pair outside the support (Z_j finite and positive: the relaxation stops at a non-finite
     iterate before the next pass), so its y is bitwise that of a mode 0 pass. It has no branch:
-    measured on a 2D Verlet list of 1e5 particles (30% of the pairs outside), 50 ms a pass
-    against 85 ms with a test for the zero weights.
+    measured on a 2D Verlet list of 1e5 particles at 40 neighbours (26% of the pairs outside),
+    5 ms a pass on two threads (8.5 on one) against 12 (23) with a test for the zero weights,
+    and against 80 (180) for the mode 0 pass that evaluates the kernel. Compacting the rows
+    to the inside pairs gave no measurable gain (7.5-8.4 ms against 7.8-8.1 in one run):
+    the pass is bound by the gathers of Z_j, not by the pair count.
     """
     keep = dwp.shape[0] > 0
     n, dim = x.shape
