@@ -1,13 +1,13 @@
 """EFG step cost against SSPH in 2D, with the breakdown, and the share of the mass solves.
 
-    python benchmarks/bench_efg.py [--n 100000] [--repeats 3] [--window 10]
+    python benchmarks/bench_efg.py [--n 100000] [--repeats 3] [--window 10] [--mass ilu]
 
 The talk's objection to EFG (Makino 2014, last slides): "even when we use explicit time stepping,
 just to obtain the time derivative, we need to solve implicit equation". This measures what that
 implicit equation costs. One run, side by side: a periodic perturbed square lattice of --n
 particles (offsets 0.1 spacing, a smooth Mach ~0.1 flow plus noise, as benchmarks/bench_hydro.py),
-``ssph`` at its default support (32 neighbours) and ``efg`` with ``mass="cg-ilu"`` (tol 1e-10) at
-its default support (kappa = 2, ~12.6 neighbours) in each frame:
+``ssph`` at its default support (32 neighbours) and ``efg`` with its default mass solve
+(``mass="ilu"`` in 2D; ``--mass`` another, e.g. ``cg-ilu``; tol 1e-10) at its default support (kappa = 2, ~12.6 neighbours) in each frame:
 
 * ``updated``: cells, shape functions and the mass operator rebuilt at every evaluation (two per
   step), the ILU(Phi) preconditioner rebuilt every 10 steps;
@@ -48,7 +48,7 @@ PHASES = ("neighbours", "shape", "cells", "operator", "subcells", "precond", "so
 NEW_TERMS = ("subcells", "hourglass", "limiter")
 LABELS = {"neighbours": "neighbour search", "shape": "shape functions (MLS)",
           "cells": "cells (Voronoi)", "operator": "SCNI operator B = S Psi",
-          "precond": "factorisation / ILU", "solve": "mass solves (CG-ILU)",
+          "precond": "factorisation / ILU", "solve": "mass solves",
           "force": "forces + viscosity", "integrate": "integrator + time step",
           "subcells": "subcell operator (new)", "hourglass": "subzonal pressures (new)",
           "limiter": "viscosity limiter (new)"}
@@ -79,7 +79,7 @@ def configs(window):
 def make(name, prob):
     if name == "ssph":
         return Simulation(prob, "ssph"), None
-    kw = {"mass": "cg-ilu", "tol": 1e-10, **configs(ARGS.window)[name]}
+    kw = {"mass": ARGS.mass, "tol": 1e-10, **configs(ARGS.window)[name]}
     sch = EFG(**kw)
     return Simulation(prob, sch), sch
 
@@ -110,6 +110,13 @@ def prepare(name, prob):
     return sim, sch, setup
 
 
+def _finite_mean(values):
+    """The mean of the finite values (nan when none: the ilu sweeps give no Lanczos estimate)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
+
+
 def summarise(name, prob, sim, sch, per, setup):
     out = {"median": statistics.median(per), "min": min(per), "max": max(per), "setup": setup,
            "n": sim.state.n, "runs": per}
@@ -131,7 +138,7 @@ def summarise(name, prob, sim, sch, per, setup):
         tot["step"] = float(np.mean([s["t_step"] for s in h]))
         its = sum(s["iterations"] for s in h) / max(1, sum(s["solves"] for s in h))
         out.update(breakdown=tot, its=its, builds=builds,
-                   cond=float(np.nanmean([s["cond"] for s in h])))
+                   cond=_finite_mean([s["cond"] for s in h]))
     return out
 
 
@@ -144,6 +151,7 @@ def main(argv=None):
     ap.add_argument("--n", type=float, default=1e5)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--window", type=int, default=10, help="rebuild_every K (the 2D default)")
+    ap.add_argument("--mass", default=None, help="efg's mass solve (default: the scheme's, ilu)")
     ap.add_argument("--floor", type=float, default=5.0,
                     help="issue 19: the default windowed efg step <= 5x ssph's")
     ap.add_argument("--frames", default="all",
@@ -162,12 +170,13 @@ def main(argv=None):
     prob = problem(int(a.n))
     res = {}
     print(f"2D, N = {prob.x.shape[0]}, {a.repeats} repeats (updated, windowed: blocks of {a.window} steps), "
-          f"seconds per step (median [min..max]); efg: mass='cg-ilu', tol 1e-10, kappa 2; ssph: "
+          f"seconds per step (median [min..max]); efg: mass={a.mass or 'default'}, tol 1e-10, kappa 2; ssph: "
           f"32 neighbours")
     # every configuration set up first, then the repeats interleaved (ssph, efg, ssph, efg,
     # ...): a change of the machine's load hits every configuration alike, and each ratio is
     # also taken repeat by repeat
     ready = {name: prepare(name, prob) for name in names}
+    print("efg mass solve:", ", ".join(sorted({r[1].mass for r in ready.values() if r[1] is not None})))
     per = {name: [] for name in names}
     for _ in range(a.repeats):
         for name in names:
@@ -177,8 +186,9 @@ def main(argv=None):
         res[name] = r = summarise(name, prob, sim, sch, per[name], setup)
         extra = ""
         if "its" in r:
-            extra = (f"  {r['its']:.2f} CG iterations per solve, {r['builds']:.2f} operator "
-                     f"builds per step, Lanczos cond ~ {r['cond']:.3g}")
+            extra = (f"  {r['its']:.2f} iterations (CG or sweeps) per solve, {r['builds']:.2f} operator "
+                     f"builds per step"
+                     + (f", Lanczos cond ~ {r['cond']:.3g}" if np.isfinite(r["cond"]) else ""))
         print(f"{name:18s} {r['median']:8.3f} s/step [{r['min']:.3f}..{r['max']:.3f}]  setup "
               f"{r['setup']:.2f} s{extra}", flush=True)
     ref = res["ssph"]["median"]

@@ -6,15 +6,16 @@ time derivative, we need to solve implicit equation") measured beside every othe
 
 * **time per step vs N** in 2D on the Gresho vortex (a smooth, subsonic flow on an n x n
   lattice, N = n^2 from 1e3 to 1e6 in the full mode, 1e3 and 1e4 in the quick mode), each
-  scheme at its own default support; efg with ``mass="cg-ilu"`` in its three frames
+  scheme at its own default support; efg with its default mass solve (``mass="ilu"`` in 2D:
+  refinement on Phi with ILU(Phi); version 1 of this study ran ``"cg-ilu"``) in its three frames
   (``updated``: rebuilt every evaluation; ``rebuild_every=10``, the 2D default; ``total``;
   the full mode skips ``updated`` at 1e6, ~1 min per step). The fastest of three repeats after
   a warm-up (numba compilation, and the cache load of compiled kernels, happen in a warm-up run
   on a small problem in the same worker and are excluded). A repeat is one step, or ten steps
   for ``rebuild_every=10`` (one rebuild) and ``updated`` (one ILU rebuild).
 * **the efg breakdown** per step: neighbour search + shape functions (MLS), cells (Voronoi),
-  operator assembly, factorisation / ILU, mass solves, forces, integrator; CG iterations per
-  solve and solves per step (``EFG.history``).
+  operator assembly, factorisation / ILU, mass solves, forces, integrator; iterations per
+  solve (ILU sweeps, plus the CG iterations of a column handed on) and solves per step (``EFG.history``).
 * **work-precision**: L1(rho) of the 1D Sod tube at t = 0.2 and the shape error of the 2D square
   at t = 2 against the CPU seconds of the run (``time.process_time``, compilation excluded), every
   scheme on one figure per problem.
@@ -34,7 +35,7 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("cost of every scheme: time per step vs N (2D), the efg breakdown and mass-solve "
                "iterations, work-precision for Sod and the square")
-VERSION = 1
+VERSION = 2
 
 EFG_FRAMES = {"updated": {"rebuild_every": 0}, "rebuild_every=10": {"rebuild_every": 10},
               "total": {"frame": "total"}}
@@ -81,14 +82,14 @@ def cases(quick: bool) -> list[dict]:
 
 
 def _scheme(scheme, frame):
-    """A scheme object: efg with ``mass="cg-ilu"`` in the given frame (its history is kept),
-    or at its defaults when frame is None (LU and every-evaluation rebuilds in 1D)."""
+    """A scheme object: efg at its default mass solve in the given frame (its history is
+    kept), or at all its defaults when frame is None (LU and every-evaluation rebuilds in 1D)."""
     if scheme != "efg":
         return scheme
     from meshless.hydro.efg.scheme import EFG
     if frame is None:
         return EFG()
-    return EFG(mass="cg-ilu", **EFG_FRAMES[frame])
+    return EFG(**EFG_FRAMES[frame])
 
 
 def _warm_up(scheme, frame, dim):
@@ -227,7 +228,7 @@ def report(results, out, quick):
         ax.set_xticklabels(labels, fontsize=7)
         ax.set_ylim(0, 1.08)
         ax.set_ylabel("share of the timed phases (compilation excluded)")
-        ax.set_title("efg step, cg-ilu: where the time goes (step time above each bar)")
+        ax.set_title("efg step (mass=\"ilu\"): where the time goes (step time above each bar)")
         ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
         fig.tight_layout()
         fig.savefig(out / "efg_breakdown.png", dpi=110)

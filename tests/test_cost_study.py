@@ -2,7 +2,7 @@
 
 Asserts the tables it writes and the numbers in them that do not depend on the machine: every
 configuration has a row, the efg phase shares of a step add up to at most the step (the phases
-are timed inside it) and to most of it, cg-ilu's iterations per mass solve stay within the measured bands, Sod's L1
+are timed inside it) and to most of it, the iterations per mass solve (ilu) stay within the measured bands, Sod's L1
 falls with n for every scheme, and efg keeps the square exact while ssph does not.
 """
 import csv
@@ -58,9 +58,11 @@ def test_efg_breakdown_and_iterations(cost_run):
         assert 0.5 < sum(s) <= 1.0 + 1e-9, (frame, s)
     its = {r["frame"]: float(r["its_per_solve"]) for r in _rows(out / "step_time.csv")
            if r["scheme"] == "efg"}
-    # ILU(Phi) of the reference operator: 2 CG iterations per solve (measured 2.0 at N = 256,
-    # 1e3 and 1e4); the updated frame keeps an ILU for 10 steps while Phi changes every step,
-    # so it needs more (measured 10.0 at N = 256, 9.5 at 1e3, 5.4 at 1e4)
+    # mass="ilu" with the ILU(Phi) of the reference operator: 2 sweeps per solve (measured 2.0
+    # at N = 256 and 1e3; cg-ilu's CG took 2 iterations, each twice a sweep's triangular
+    # solves); the updated frame keeps an ILU for 10 steps while Phi changes every step, so its
+    # sweeps stop contracting and CG goes on from them (measured 10.8 at N = 256, 9.4 at 1e3;
+    # cg-ilu 10.0 and 9.5)
     assert its["total"] <= 3 and its["rebuild_every=10"] <= 3, its
     assert its["updated"] <= 15, its
 

@@ -50,7 +50,7 @@ from meshless.hydro.integrate import Simulation
 from meshless.metrics import convergence_order
 from meshless.particles import lattice, perturbed
 
-MASSES = ("lu", "cg", "cg-ilu", "lumped", "particle")
+MASSES = ("lu", "cg", "cg-ilu", "ilu", "lumped", "particle")
 
 
 def jittered(dim, n, amp=0.25, seed=3):
@@ -196,8 +196,9 @@ def test_semi_discrete_energy_rate_vanishes(mass):
     sim = Simulation(prob, scheme=EFG(mass=mass, tol=1e-12))
     rate, scale = sim.rates_at()
     print(f"mass={mass}: energy rate {rate:.2e} of {scale:.2e}")
-    # exact solves: round-off; CG at tol 1e-12: O(tol) (measured 5.6e-14 cg, 3.4e-15 cg-ilu)
-    assert abs(rate) < (1e-11 if mass.startswith("cg") else 1e-14) * scale
+    # exact solves: round-off; CG and the ILU refinement at tol 1e-12: O(tol) (measured
+    # 5.6e-14 cg, 3.4e-15 cg-ilu)
+    assert abs(rate) < (1e-11 if mass in ("cg", "cg-ilu", "ilu") else 1e-14) * scale
 
 
 def test_any_equation_of_state():
@@ -235,7 +236,7 @@ def hourglass_sim(dim, n, mass="lu", seed=5, **kw):
 
 
 @pytest.mark.parametrize("dim,n", [(1, 48), (2, 14)])
-@pytest.mark.parametrize("mass", ["lu", "cg-ilu"])
+@pytest.mark.parametrize("mass", ["lu", "cg-ilu", "ilu"])
 def test_subzonal_pressures_conserve(dim, n, mass):
     # momentum every evaluation and the semi-discrete energy identity with the new term on
     # (subcells.py: conservation holds for any field dp_r, the force and the heating share S1)
@@ -251,7 +252,7 @@ def test_subzonal_pressures_conserve(dim, n, mass):
           f"{mom:.1e}, energy rate {rate:.1e} of {scale:.1e}")
     assert np.abs(ev_dp).max() > 1e-3 * st.p.mean()          # the term is on
     assert mom < 1e-15
-    assert abs(rate) < (1e-12 if mass == "cg-ilu" else 1e-14) * scale
+    assert abs(rate) < (1e-12 if mass in ("cg-ilu", "ilu") else 1e-14) * scale
     # and off: the same state without the term has different accelerations
     a_on = st.a.copy()
     sim0 = hourglass_sim(dim, n, mass, hourglass=0)
@@ -365,7 +366,7 @@ def test_energy_lu_over_600_sod_steps():
     assert res.steps == 600 and err < 1e-13
 
 
-@pytest.mark.parametrize("mass", ["cg", "cg-ilu"])
+@pytest.mark.parametrize("mass", ["cg", "cg-ilu", "ilu"])
 def test_energy_cg_within_100_tau(mass):
     tau = 1e-8
     prob = problems.get("sod", n=50)
@@ -380,7 +381,7 @@ def test_energy_cg_within_100_tau(mass):
 
 # ---------------------------------------------------------------------------- contact
 @pytest.mark.parametrize("dim,n,mass,frame", [(1, 48, "lu", {}), (1, 48, "cg-ilu", {}),
-                                              (2, 16, "cg-ilu", {}),
+                                              (2, 16, "cg-ilu", {}), (2, 16, "ilu", {}),
                                               (2, 16, "lu", {"rebuild_every": 0}),
                                               (2, 16, "cg", {"frame": "total"})])
 def test_moving_contact_has_no_pressure_blip(dim, n, mass, frame):
@@ -499,15 +500,21 @@ def test_sod_1d_order_200_to_1600():
     assert particle > 1.3 * l1[1] and lumped > 1.5 * l1[1]
 
 
-def test_cg_ilu_iterations_on_sod_1d_and_2d():
-    _, hist = sod_l1(100, mass="cg-ilu", tol=1e-10)
+@pytest.mark.parametrize("mass,most", [("cg-ilu", (10, 10)), ("ilu", (10, 2.5))])
+def test_ilu_iterations_on_sod_1d_and_2d(mass, most):
+    # cg-ilu: CG iterations per column solve; ilu: refinement sweeps (each one triangular pair,
+    # half a CG iteration's) plus the CG iterations of a column handed on, both at tol 1e-10.
+    # 1D rebuilds at every evaluation and reuses an ILU for ilu_every steps (measured 4.53
+    # cg-ilu, 4.54 ilu: the stale ILU hands most columns to CG); the 2D tube's windows build
+    # the ILU with Phi (measured 2.00 and 2.00: ilu's 2 sweeps cost one CG iteration)
+    _, hist = sod_l1(100, mass=mass, tol=1e-10)
     its1 = sum(h["iterations"] for h in hist) / sum(h["solves"] for h in hist)
     prob = problems.get("sod", dim=2, n=40, n_cross=6)
-    res, hist2 = run_efg(prob, mass="cg-ilu", tol=1e-10, t_end=0.02)
+    res, hist2 = run_efg(prob, mass=mass, tol=1e-10, t_end=0.02)
     its2 = sum(h["iterations"] for h in hist2) / sum(h["solves"] for h in hist2)
-    print(f"cg-ilu at 1e-10: {its1:.2f} iterations per solve on Sod 1D n=100, {its2:.2f} on the "
+    print(f"{mass} at 1e-10: {its1:.2f} iterations per solve on Sod 1D n=100, {its2:.2f} on the "
           f"2D tube (N={prob.n_particles}, {res.steps} steps)")
-    assert its1 <= 10 and its2 <= 10
+    assert its1 <= most[0] and its2 <= most[1]
 
 
 # ---------------------------------------------------------------------------- square
@@ -520,7 +527,7 @@ def square(n, t_end, frame):
     m = prob.measure(res.state, t_end)
     its = sum(h["iterations"] for h in hist) / max(1, sum(h["solves"] for h in hist))
     print(f"square n={n} t={t_end} frame {frame}: shape error {m['shape_error']:.2e}, blip "
-          f"{m['blip']:.2e}, cg-ilu {its:.2f} iterations per solve, {res.steps} steps")
+          f"{m['blip']:.2e}, {its:.2f} mass-solve iterations per solve, {res.steps} steps")
     return m, its
 
 
@@ -542,7 +549,8 @@ def test_square_exact_at_t2_updated():
 # ---------------------------------------------------------------------------- restart
 @pytest.mark.parametrize("dim,kw", [(1, {}), (1, {"mass": "cg-ilu", "ilu_every": 3}),
                                     (2, {"rebuild_every": 4}), (2, {"frame": "total", "mass": "lu"}),
-                                    (2, {"rebuild_every": 0, "mass": "cg-ilu", "ilu_every": 3})])
+                                    (2, {"rebuild_every": 0, "mass": "cg-ilu", "ilu_every": 3}),
+                                    (2, {"rebuild_every": 0, "mass": "ilu", "ilu_every": 3})])
 def test_restart_is_bitwise(tmp_path, dim, kw):
     prob = (lambda: problems.get("sod", n=40)) if dim == 1 else \
         (lambda: problems.get("sod", dim=2, n=24, n_cross=8))

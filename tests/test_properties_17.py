@@ -66,6 +66,10 @@ def test_mass_option_against_its_definition(method, phi_and_masses):
         rhs = phi.T @ (m[:, None] * w)
         assert np.linalg.norm(Mop @ chat - rhs) <= 1e-11 * np.linalg.norm(rhs)
         np.testing.assert_allclose(phi.T @ g, f, atol=1e-11 * np.abs(f).max())
+    elif method == "ilu":                                             # refinement on Phi itself
+        for a in range(w.shape[1]):
+            assert np.linalg.norm(phi @ chat[:, a] - w[:, a]) <= 1e-13 * np.linalg.norm(w[:, a])
+        np.testing.assert_allclose(phi.T @ g, f, atol=1e-12 * np.abs(f).max())
     elif method == "lumped":
         ml = phi.T @ m
         np.testing.assert_allclose(chat, (phi.T @ (m[:, None] * w)) / ml[:, None], rtol=1e-13)
@@ -82,6 +86,69 @@ def test_mass_option_against_its_definition(method, phi_and_masses):
     cu, vu, _ = s.coefficients(u)
     assert np.abs(cu).max() <= 64 * np.finfo(float).eps * 1.7
     np.testing.assert_allclose(vu, [0.3, -1.7], rtol=4e-16)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_compiled_ilu_substitutions_are_superlus(phi_and_masses, k):
+    """``efg_mass.ILU.solve`` (compiled substitutions on SuperLU's factors, the columns in
+    parallel) gives SuperLU's own solve to round-off, for A^-1 and A^-T and any column count;
+    a wrong permutation or factor would only slow CG down, so this is its test."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+    phi, m, rng = phi_and_masses
+    n = phi.shape[0]
+    # Phi's ILU pivots symmetrically (perm_r = perm_c); a matrix with a weak diagonal makes
+    # SuperLU pivot rows, so that the two permutations are told apart
+    weak = (sp.random(n, n, density=4.0 / n, random_state=np.random.default_rng(7))
+            + sp.random(n, n, density=1.0 / n, random_state=np.random.default_rng(8)) * 50
+            + sp.eye(n) * 1e-3).tocsc()
+    for A in (phi.tocsc(), weak):
+        ref = spla.spilu(A, drop_tol=efg_mass.ILU_DROP, fill_factor=efg_mass.ILU_FILL)
+        mine = efg_mass.ILU(ref)
+        if A is weak:
+            assert np.mean(ref.perm_r != ref.perm_c) > 0.5
+        b = rng.standard_normal((n, k))
+        for trans in ("N", "T"):
+            want = np.stack([ref.solve(np.ascontiguousarray(b[:, c]), trans=trans)
+                             for c in range(k)], axis=1)
+            got = mine.solve(b, trans=trans)
+            assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), trans
+        np.testing.assert_array_equal(mine.solve(b[:, 0]), mine.solve(b)[:, 0])
+
+
+def test_ilu_refinement_contracts_and_hands_a_stale_ilu_to_cg(phi_and_masses):
+    """mass="ilu": with the ILU of this Phi each sweep cuts the residual by far more than
+    ``ILU_CONTRACTION`` (2 sweeps a column at tol 1e-10); with the ILU of another particle set
+    (an every-evaluation frame reusing an old one) a column that contracts less goes to CG on
+    M and still meets the tolerance, its CG iterations counted with the sweeps."""
+    phi, m, rng = phi_and_masses
+    v, f = _fields(rng, phi.shape[0])
+    own = efg_mass.MassSolver(phi, m, "ilu", tol=1e-10)
+    c, vbar, st = own.coefficients(v)
+    assert st.iterations <= 2 * v.shape[1] and st.unconverged == 0
+    w = v - vbar
+    for a in range(2):
+        assert np.linalg.norm(phi @ c[:, a] - w[:, a]) <= 1e-10 * np.linalg.norm(w[:, a])
+    # an ILU of a much-moved set: the refinement alone contracts by less than the threshold
+    box = Box([0.0, 0.0], [1.0, 1.0], periodic=True)
+    n = int(round(np.sqrt(phi.shape[0])))
+    g = (np.arange(n) + 0.5) / n
+    x = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    x = box.wrap(x + 0.3 / n * np.random.default_rng(9).standard_normal(x.shape))
+    other = mls.shape_functions(x, x, np.full(len(x), 2.0 / n), order=1, derivatives=0,
+                                box=box).phi
+    stale = efg_mass.ilu(other.tocsr())
+    _, slow_st, slow = efg_mass.refine(lambda X: phi @ X,
+                                       lambda R: stale.solve(R), w, 1e-10, 50)
+    assert slow.all() and slow_st.iterations <= 2 * w.shape[1]   # handed on at once
+    s = efg_mass.MassSolver(phi, m, "ilu", tol=1e-10, precond=stale)
+    c2, _, st2 = s.coefficients(v)
+    gf, sf = s.forces(f)
+    assert st2.unconverged == 0 and st2.iterations > st.iterations
+    rhs = phi.T @ (m[:, None] * w)
+    Mop = phi.T @ (m[:, None] * phi.toarray())
+    assert np.linalg.norm(Mop @ c2 - rhs) <= 1e-10 * np.linalg.norm(rhs)
+    np.testing.assert_allclose(phi.T @ gf, f, atol=1e-9 * np.abs(f).max())
 
 
 def test_cg_projection_restores_momentum_of_an_inexact_solve(phi_and_masses):

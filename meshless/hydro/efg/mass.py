@@ -23,6 +23,10 @@ identity v . g = c . f holds exactly for any such M~ (docs/methods/efg-hydro.md)
 ``cg-ilu``    CG on M with the preconditioner (L U)^-1 m^-1 (L U)^-T, L U = ILU(Phi)
               (``spilu``, drop_tol 1e-6, fill_factor 10): an approximate M^-1, reusable while
               the particles move (built from an earlier Phi)
+``ilu``       iterative refinement on Phi itself with the same ILU: Phi c = v and Phi^T g = f
+              each by c <- c + (L U)^-1 (v - Phi c) (transposed for g), one triangular pair a
+              sweep where a CG iteration on M applies two; a contraction weaker than
+              ``ILU_CONTRACTION`` a sweep (an ILU of an earlier Phi) hands the column to CG
 ``lumped``    row-sum lumping M~ = diag(Phi^T m): no solve
 ``particle``  Phi -> I (c = v, g = f): the naive nodal scheme, kept as the measured failure
 ============  ==================================================================================
@@ -44,13 +48,20 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit, prange
 
 from meshless.errors import ConvergenceError, check_maxiter
 
-__all__ = ["METHODS", "MassSolver", "ilu", "pcg", "check_maxiter", "report_convergence",
-           "HARD_RESIDUAL"]
+__all__ = ["METHODS", "MassSolver", "ilu", "pcg", "refine", "check_maxiter",
+           "report_convergence", "HARD_RESIDUAL"]
 
-METHODS = ("lu", "cg", "cg-ilu", "lumped", "particle")
+METHODS = ("lu", "cg", "cg-ilu", "ilu", "lumped", "particle")
+#: the methods that keep an ILU(Phi) (built here, or handed in as ``precond``)
+ILU_METHODS = ("cg-ilu", "ilu")
+#: the iterative solves, whose force solve takes a cancellation ``scale`` (MassSolver.forces)
+ITERATIVE = ("cg", "cg-ilu", "ilu")
+#: ``ilu``: a sweep must cut the residual by at least this factor, or the solve goes to CG
+ILU_CONTRACTION = 0.1
 
 
 @dataclass
@@ -107,13 +118,83 @@ def report_convergence(sim, stats, method, tol, maxiter, hard=HARD_RESIDUAL):
         sim.warn_convergence(key, msg, float(res), where)
 
 
+@njit(parallel=True, cache=True)
+def _ilu_solve(Lp, Li, Lx, Up, Ui, Ux, pr, pc, b, trans, out):
+    """x = A^-1 b (``trans`` False) or A^-T b (True) for every column of b, from the factors of
+    Pr A Pc = L U (SuperLU's convention: L unit lower with its diagonal first in each CSC
+    column, U upper with its diagonal last; (Pr b)[pr[i]] = b[i], (Pc w)[i] = w[pc[i]]).
+    A^-1 = Pc U^-1 L^-1 Pr by column-oriented (scatter) substitution, A^-T = Pr^T L^-T U^-T
+    Pc^T by row-oriented (dot) substitution on the same CSC arrays. The columns run in
+    parallel, each one sequential (the substitutions are a dependency chain)."""
+    n, k = b.shape
+    work = np.empty((k, n))
+    for c in prange(k):
+        y = work[c]
+        if not trans:
+            for i in range(n):
+                y[pr[i]] = b[i, c]
+            for j in range(n):
+                yj = y[j]
+                for p in range(Lp[j] + 1, Lp[j + 1]):
+                    y[Li[p]] -= Lx[p] * yj
+            for j in range(n - 1, -1, -1):
+                e = Up[j + 1] - 1
+                yj = y[j] / Ux[e]
+                y[j] = yj
+                for p in range(Up[j], e):
+                    y[Ui[p]] -= Ux[p] * yj
+            for i in range(n):
+                out[i, c] = y[pc[i]]
+        else:
+            for i in range(n):
+                y[pc[i]] = b[i, c]
+            for j in range(n):
+                s = y[j]
+                e = Up[j + 1] - 1
+                for p in range(Up[j], e):
+                    s -= Ux[p] * y[Ui[p]]
+                y[j] = s / Ux[e]
+            for j in range(n - 1, -1, -1):
+                s = y[j]
+                for p in range(Lp[j] + 1, Lp[j + 1]):
+                    s -= Lx[p] * y[Li[p]]
+                y[j] = s
+            for i in range(n):
+                out[i, c] = y[pr[i]]
+
+
+class ILU:
+    """An incomplete LU of Phi (``scipy.sparse.linalg.spilu``) applied by compiled
+    substitutions (:func:`_ilu_solve`): SuperLU's own ``solve`` runs one column at a time
+    under the GIL; this runs the columns in parallel, 1.4-2x faster on two cores for two
+    columns at N = 1e5 (measured 2026-12-21: 23-38 ms against 48-78 ms for a solve and a
+    transposed solve), the same numbers to round-off (3e-16 relative)."""
+
+    def __init__(self, superlu):
+        L, U = superlu.L.tocsc(), superlu.U.tocsc()
+        self.L, self.U = L, U
+        self._args = (L.indptr, L.indices, L.data, U.indptr, U.indices, U.data,
+                      np.ascontiguousarray(superlu.perm_r), np.ascontiguousarray(superlu.perm_c))
+        self.shape = superlu.shape
+        self.nnz = superlu.nnz
+
+    def solve(self, b, trans="N"):
+        """A^-1 b, or A^-T b for ``trans="T"`` (b: (N,) or (N, k))."""
+        b = np.asarray(b, dtype=float)
+        B = np.ascontiguousarray(b.reshape(b.shape[0], -1))
+        out = np.empty_like(B)
+        _ilu_solve(*self._args, B, trans == "T", out)
+        return out.reshape(b.shape)
+
+
 #: ILU(Phi) settings of the cg-ilu preconditioner (docs/methods/efg-hydro.md: drop 1e-4 / fill 4
 #: gave cond(P M) ~ 6 and ~10 iterations per solve on a stirred 2D set, 1e-6 / 10 gives ~1)
 ILU_DROP, ILU_FILL = 1e-6, 10.0
 
 
 def ilu(phi, drop_tol=ILU_DROP, fill_factor=ILU_FILL):
-    """Incomplete LU of Phi (``scipy.sparse.linalg.spilu``), the cg-ilu preconditioner.
+    """Incomplete LU of Phi (``scipy.sparse.linalg.spilu``) as an :class:`ILU`, the cg-ilu
+    preconditioner and the ilu approximate inverse.
 
     Raises
     ------
@@ -123,7 +204,7 @@ def ilu(phi, drop_tol=ILU_DROP, fill_factor=ILU_FILL):
         singular").
     """
     try:
-        return spla.spilu(sp.csc_matrix(phi), drop_tol=drop_tol, fill_factor=fill_factor)
+        return ILU(spla.spilu(sp.csc_matrix(phi), drop_tol=drop_tol, fill_factor=fill_factor))
     except RuntimeError as exc:
         raise ValueError(f"efg mass='cg-ilu': the incomplete LU finds Phi singular ({exc}); the "
                          "MLS support is too wide or too narrow for this particle set: use kappa "
@@ -222,6 +303,50 @@ def pcg(matvec, precond, b, tol, maxiter, atol=0.0):
                          int(left.sum()), float(scaled.max()))
 
 
+def refine(matvec, solve, b, tol, maxiter, atol=0.0, contraction=ILU_CONTRACTION):
+    """Iterative refinement of A X = B with an approximate inverse, all columns at once.
+
+    x_0 = 0, x_{k+1} = x_k + solve(b - A x_k) (Golub & Van Loan 2013 sec. 3.5.3, with an
+    incomplete factorisation in place of the exact one), until ||r|| <= max(tol ||b||, atol)
+    per column (2-norm), converged columns frozen. With solve = ILU(A)^-1 the error contracts
+    by ||I - A ILU^-1|| a sweep: 7e-7 measured for Phi at drop_tol 1e-6 on a stirred 2D set of
+    1e5 (2 sweeps to tol 1e-10).
+
+    Returns (x, stats, slow): ``slow`` marks the columns whose residual fell by less than
+    ``contraction`` in a sweep; they stop there, unconverged, for the caller to hand to a
+    Krylov solver (``stats`` counts them in ``unconverged`` only if they also hit maxiter).
+    """
+    maxiter = check_maxiter(maxiter, "refine maxiter")
+    b = np.asarray(b, dtype=float)
+    n, k = b.shape
+    x = np.zeros_like(b)
+    bn = np.sqrt((b * b).sum(axis=0))
+    goal = np.maximum(tol * bn, atol)
+    ref = goal / tol
+    active = bn > goal
+    slow = np.zeros(k, dtype=bool)
+    rn = bn.copy()
+    its = np.zeros(k, dtype=np.int64)
+    r = b
+    for it in range(maxiter):
+        if not active.any():
+            break
+        cols = np.flatnonzero(active)
+        x[:, cols] += solve(np.ascontiguousarray(r[:, cols]))
+        its[cols] += 1
+        r = b - matvec(x)
+        new = np.sqrt((r * r).sum(axis=0))
+        slow |= active & (new > contraction * rn) & (new > goal)
+        rn = np.where(active, new, rn)
+        active &= ~(rn <= goal) & ~slow
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(bn > 0, rn / np.where(bn > 0, bn, 1.0), 0.0)
+        scaled = np.where(ref > 0, rn / np.where(ref > 0, ref, 1.0), 0.0)
+    left = ~slow & ~(rn <= goal)
+    return x, SolveStats(int(its.sum()), float(rel.max()), float("nan"), k, int(left.sum()),
+                         float(scaled.max())), slow
+
+
 class MassSolver:
     """The two solves of one evaluation for one Phi (see the module docstring).
 
@@ -254,7 +379,7 @@ class MassSolver:
         elif method == "cg":
             dM = self.phiT.multiply(self.phiT) @ self.m
             self._dinv = 1.0 / dM
-        elif method == "cg-ilu":
+        elif method in ILU_METHODS:
             if precond is None:
                 precond = ilu(self.phi)
             self.ilu = precond
@@ -281,6 +406,34 @@ class MassSolver:
             self.cond = st.cond
         return x, st
 
+    def _refine(self, b, trans, atol=0.0):
+        """``ilu``: Phi x = b (trans "N") or Phi^T x = b ("T") by :func:`refine`; a column the
+        ILU does not contract fast enough goes on from its iterate x_k by CG on M (``cg-ilu``)
+        for the correction (M d = Phi^T m (b - Phi x_k), x = x_k + d; M a = b - Phi^T x_k,
+        x = x_k + m Phi a), with the goal CG would have had from zero (atol = tol ||b_M||, b_M
+        the right-hand side of the M system); a column whose correction's right-hand side is
+        larger than b_M (the sweeps diverged) starts CG from zero instead. The CG iterations
+        are added to the sweeps."""
+        A = self.phi if trans == "N" else self.phiT
+        x, st, slow = refine(lambda X: A @ X, lambda R: self.ilu.solve(R, trans=trans), b,
+                             self.tol, self.maxiter, atol)
+        if slow.any():
+            cols = np.flatnonzero(slow)
+            a = np.broadcast_to(np.asarray(atol, dtype=float), (b.shape[1],))[cols]
+            lift = (lambda Y: self.phiT @ (self.m[:, None] * Y)) if trans == "N" else (lambda Y: Y)
+            b0 = lift(b[:, cols])
+            rhs = lift(b[:, cols] - A @ x[:, cols])
+            fresh = np.linalg.norm(rhs, axis=0) > np.linalg.norm(b0, axis=0)
+            rhs[:, fresh] = b0[:, fresh]
+            xk = x[:, cols]
+            xk[:, fresh] = 0.0
+            d, sc = self._cg(rhs, np.maximum(self.tol * np.linalg.norm(b0, axis=0), a))
+            x[:, cols] = xk + (d if trans == "N" else self.m[:, None] * (self.phi @ d))
+            st = SolveStats(st.iterations + sc.iterations, max(st.residual, sc.residual),
+                            sc.cond, st.solves, st.unconverged + sc.unconverged,
+                            max(st.scaled, sc.scaled))
+        return x, st
+
     # ------------------------------------------------------------------ the two solves
     def coefficients(self, v):
         """Nodal coefficients c with Phi c = v (columns of v), Galilean-exact (module doc).
@@ -296,6 +449,8 @@ class MassSolver:
             st = SolveStats(0, 0.0, self.cond, v.shape[1])
         elif self.method in ("cg", "cg-ilu"):
             c, st = self._cg(self.phiT @ (self.m[:, None] * w))
+        elif self.method == "ilu":
+            c, st = self._refine(w, "N")
         elif self.method == "lumped":
             c = (self.phiT @ (self.m[:, None] * w)) / self.ml[:, None]
             st = SolveStats(0, 0.0, float("nan"), 0)
@@ -317,6 +472,8 @@ class MassSolver:
         elif self.method in ("cg", "cg-ilu"):
             ahat, st = self._cg(f, 0.0 if scale is None else self.tol * np.asarray(scale))
             g = self.m[:, None] * (self.phi @ ahat)
+        elif self.method == "ilu":
+            g, st = self._refine(f, "T", 0.0 if scale is None else self.tol * np.asarray(scale))
         elif self.method == "lumped":
             g = self.m[:, None] * (self.phi @ (f / self.ml[:, None]))
             st = SolveStats(0, 0.0, float("nan"), 0)

@@ -145,7 +145,7 @@ class Operators:
             self.psi_allT = self.psi_all.T                  # CSC view, no copy
             tm["subcells"] = time.perf_counter() - ts
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
-        self.absBT = tuple(abs(b).T for b in self.B) if mass in ("cg", "cg-ilu") else None
+        self.absBT = tuple(abs(b).T for b in self.B) if mass in efg_mass.ITERATIVE else None
         self.vol = self.faces.volume
         # per-particle maxima over the adjacent faces (signal speeds): sorted incidence
         inc = np.concatenate([self.faces.owner, self.faces.neigh])
@@ -153,7 +153,7 @@ class Operators:
         self._inc_start = np.searchsorted(inc[self._inc_order], np.arange(n))
         t3 = time.perf_counter()
         tm["operator"] = t3 - t2 - tm["subcells"]          # exclusive of the subcells
-        if mass == "cg-ilu" and precond is None:
+        if mass in efg_mass.ILU_METHODS and precond is None:
             precond = efg_mass.ilu(self.phi)
         self.solver = efg_mass.MassSolver(self.phi, m, mass, tol, maxiter, precond=precond)
         if mass == "lu" and cond:
@@ -261,11 +261,12 @@ class EFG(Scheme):
     rebuild_strain : float
         With ``rebuild_every`` = k >= 1: rebuild earlier, at the start of the first step where
         max_K |V_K / V_ref,K - 1| exceeds it (0.05).
-    mass : "lu", "cg", "cg-ilu", "lumped", "particle" or None
-        The mass solve (:mod:`meshless.hydro.efg.mass`). None: "lu" in 1D, "cg-ilu" in 2D/3D.
-    tol, maxiter : CG relative tolerance (1e-10) and iteration cap (2000).
+    mass : "lu", "cg", "cg-ilu", "ilu", "lumped", "particle" or None
+        The mass solve (:mod:`meshless.hydro.efg.mass`). None: "lu" in 1D, "ilu" in 2D/3D.
+    tol, maxiter : relative tolerance (1e-10) and iteration cap (2000) of the iterative
+        solves (CG iterations, ``ilu`` sweeps).
     ilu_every : int
-        ``cg-ilu`` in the every-evaluation frame: the ILU(Phi) preconditioner is rebuilt every
+        ``cg-ilu`` and ``ilu`` in the every-evaluation frame: the ILU(Phi) is rebuilt every
         this many steps (10) and reused in between.
     min_singular : float
         The initial set is rejected when sigma_min(Phi) is below it (1e-3).
@@ -352,7 +353,7 @@ class EFG(Scheme):
             raise ValueError(f"efg rebuild_shear={rs!r} must be None (off) or > 0 (e.g. 0.05)")
         self.rebuild_shear = None if rs is None else float(rs)
         mass = p["mass"]
-        self.mass = ("lu" if dim == 1 else "cg-ilu") if mass is None else mass
+        self.mass = ("lu" if dim == 1 else "ilu") if mass is None else mass
         if self.mass not in efg_mass.METHODS:
             raise ValueError(f"efg mass={mass!r}: choose one of {', '.join(efg_mass.METHODS)}")
         self.tol, self.maxiter = float(p["tol"]), efg_mass.check_maxiter(p["maxiter"], "efg maxiter")
@@ -481,7 +482,7 @@ class EFG(Scheme):
         if self.hourglass > 0 and "efg_xi" not in ex:
             raise ValueError("efg restart: the checkpoint has no hourglass state (efg_xi); it was "
                              "written with hourglass=0: restart with hourglass=0")
-        if self.mass == "cg-ilu" and self.rebuild_every == 0 and sim.restarted:
+        if self.mass in efg_mass.ILU_METHODS and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
 
     def default_equiv(self):
@@ -513,7 +514,7 @@ class EFG(Scheme):
     def _ilu_from_extra(self, sim):
         """The ILU of the every-evaluation frame, rebuilt from the configuration it was made at."""
         ex = sim.state.extra
-        if self.mass != "cg-ilu" or "efg_ilu_x" not in ex:
+        if self.mass not in efg_mass.ILU_METHODS or "efg_ilu_x" not in ex:
             return None
         x, V = ex["efg_ilu_x"], ex["efg_ilu_V"]
         phi = mls.shape_functions(x, x, self._support(V), order=self.order,
@@ -564,7 +565,7 @@ class EFG(Scheme):
                 f = f + ops.sub.force(ops.psi_allT, dp)
             self._t["hourglass"] += time.perf_counter() - th
         scale = None
-        if ops.solver.method in ("cg", "cg-ilu"):
+        if ops.solver.method in efg_mass.ITERATIVE:
             aP = np.abs(P)
             scale = [np.linalg.norm(ops.absBT[a] @ aP) for a in range(dim)]
         t1 = time.perf_counter()
@@ -717,7 +718,7 @@ class EFG(Scheme):
         """Operators at x for the every-evaluation frame (``cg-ilu``: the ILU(Phi) of an
         earlier configuration is reused for ``ilu_every`` steps; its positions and volumes are
         kept in ``state.extra`` so a restart rebuilds the same preconditioner)."""
-        if self.mass != "cg-ilu":
+        if self.mass not in efg_mass.ILU_METHODS:
             # the LU's 1-norm condition estimate costs ~20 solves: every ilu_every steps
             return self._build(sim, x, V, cond=(step % self.ilu_every == 0 and first))
         ex = sim.state.extra
@@ -735,7 +736,7 @@ class EFG(Scheme):
     def evaluate(self, sim, x, v, u, V, alpha, t):
         """Semi-discrete rates at (x, v, u, V) with operators built at x (E1-E6)."""
         self._reset_counters()
-        ops = self._build(sim, x, V, precond=self._ilu if self.mass == "cg-ilu" else None)
+        ops = self._build(sim, x, V, precond=self._ilu if self.mass in efg_mass.ILU_METHODS else None)
         xi = None
         if self.hourglass > 0:
             xi = self._xi_geometric(sim, ops) if self.hourglass_ref == "geometric" \
