@@ -1,6 +1,6 @@
 """Issue 17, Deliver 2: every iterative solve reports non-convergence.
 
-* efg's CG / PCG mass solves (``mass="cg"``, ``"cg-ilu"``): a solve that stops at ``maxiter``
+* efg's iterative mass solves (``mass="cg"``, ``"cg-ilu"``, ``"ilu"``): a solve that stops at ``maxiter``
   above its goal is a :class:`~meshless.errors.ConvergenceWarning` naming the solve, the
   residual and the step, once per solve and run, carried by ``res.info["warnings"]`` (updated
   with the count and the worst residual); at or above the hard threshold (no progress) a
@@ -32,7 +32,7 @@ def run_sod(**kw):
     return prob, hydro.run(prob, scheme="efg", progress=False, **{"t_end": 0.1, **kw})
 
 
-@pytest.mark.parametrize("mass", ["cg", "cg-ilu"])
+@pytest.mark.parametrize("mass", ["cg", "cg-ilu", "ilu"])
 def test_efg_maxiter_1_on_sod_warns_naming_the_residual(mass):
     with pytest.warns(ConvergenceWarning) as rec:
         prob, res = run_sod(mass=mass, maxiter=1)
@@ -109,6 +109,7 @@ def test_warn_convergence_once_per_key_and_summary_updated():
 
 @pytest.mark.parametrize("name,kw,mass", [
     ("sod", {"n": 100}, None), ("sod", {"n": 100}, "cg"), ("sod", {"n": 100}, "cg-ilu"),
+    ("sod", {"n": 100}, "ilu"),
     ("gresho", {"n": 16}, None), ("square", {"n": 16}, None)])
 def test_efg_default_settings_emit_no_warning(name, kw, mass):
     prob = problems.get(name, **kw)

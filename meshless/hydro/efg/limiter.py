@@ -18,7 +18,7 @@ minmod. Returns w* = delta* / |d| per face.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 __all__ = ["limited_jump", "LIMITERS"]
 
@@ -35,11 +35,17 @@ def _lim(a, b, kind):
     return a if abs(a) < abs(b) else b
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
+    """The face loop of :func:`limited_jump`: the least-squares sums (a scatter, sequential),
+    then the per-cell gradients and the per-face limited jumps (independent: parallel)."""
     n = V.size
     nf = K.size
     dim = d.shape[1]
+    inv_d = 1.0 / dim
+    ell = np.empty(n)                        # V^(1/d), once per cell
+    for i in prange(n):
+        ell[i] = V[i] ** inv_d
     M = np.zeros((n, dim, dim))
     Bm = np.zeros((n, dim, dim))
     sep = np.empty(nf)
@@ -62,8 +68,7 @@ def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
                 Bm[l, a, b] += db
     J = np.empty((n, dim, dim))
     comp = np.empty(n)
-    inv_d = 1.0 / dim
-    for i in range(n):
+    for i in prange(n):
         if dim == 1:
             J[i, 0, 0] = Bm[i, 0, 0] / M[i, 0, 0]
         elif dim == 2:
@@ -80,9 +85,9 @@ def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
         tr = 0.0
         for a in range(dim):
             tr += J[i, a, a]
-        comp[i] = -tr * V[i] ** inv_d / c[i]
+        comp[i] = -tr * ell[i] / c[i]
     out = np.empty(nf)
-    for f in range(nf):
+    for f in prange(nf):
         k, l = K[f], L[f]
         gk = 0.0
         gl = 0.0
@@ -93,7 +98,7 @@ def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
                 gk += d[f, a] * J[k, a, b] * d[f, b]
                 gl += d[f, a] * J[l, a, b] * d[f, b]
         corr = 0.5 * (_lim(2.0 * gk - delta, delta, kind) + _lim(2.0 * gl - delta, delta, kind))
-        lbar = 0.5 * (V[k] ** inv_d + V[l] ** inv_d)
+        lbar = 0.5 * (ell[k] + ell[l])
         eta = sep[f] / lbar
         if eta < eta_c:
             corr *= np.exp(-((eta - eta_c) / eta_f) ** 2)
