@@ -51,6 +51,7 @@ import scipy.sparse.linalg as spla
 from numba import njit, prange
 
 from meshless.errors import ConvergenceError, check_maxiter
+from meshless.sparse import RowParallel
 
 __all__ = ["METHODS", "MassSolver", "ilu", "pcg", "refine", "check_maxiter",
            "report_convergence", "HARD_RESIDUAL"]
@@ -365,6 +366,9 @@ class MassSolver:
         self.method = method
         self.phi = sp.csr_matrix(phi)
         self.phiT = self.phi.T                                # a CSC view
+        # the products with several columns, row-parallel (bitwise scipy's)
+        self._phi = RowParallel(self.phi)
+        self._phiT = RowParallel.transpose_of(self.phi)
         self.m = np.asarray(m, dtype=float)
         self.tol, self.maxiter = float(tol), check_maxiter(maxiter)
         self.cond = float("nan")
@@ -392,7 +396,7 @@ class MassSolver:
 
     # ------------------------------------------------------------------ operators
     def _M(self, X):
-        return self.phiT @ (self.m[:, None] * (self.phi @ X))
+        return self._phiT @ (self.m[:, None] * (self._phi @ X))
 
     def _prec(self, R):
         if self.method == "cg":
@@ -414,13 +418,13 @@ class MassSolver:
         the right-hand side of the M system); a column whose correction's right-hand side is
         larger than b_M (the sweeps diverged) starts CG from zero instead. The CG iterations
         are added to the sweeps."""
-        A = self.phi if trans == "N" else self.phiT
+        A = self._phi if trans == "N" else self._phiT
         x, st, slow = refine(lambda X: A @ X, lambda R: self.ilu.solve(R, trans=trans), b,
                              self.tol, self.maxiter, atol)
         if slow.any():
             cols = np.flatnonzero(slow)
             a = np.broadcast_to(np.asarray(atol, dtype=float), (b.shape[1],))[cols]
-            lift = (lambda Y: self.phiT @ (self.m[:, None] * Y)) if trans == "N" else (lambda Y: Y)
+            lift = (lambda Y: self._phiT @ (self.m[:, None] * Y)) if trans == "N" else (lambda Y: Y)
             b0 = lift(b[:, cols])
             rhs = lift(b[:, cols] - A @ x[:, cols])
             fresh = np.linalg.norm(rhs, axis=0) > np.linalg.norm(b0, axis=0)
@@ -428,7 +432,7 @@ class MassSolver:
             xk = x[:, cols]
             xk[:, fresh] = 0.0
             d, sc = self._cg(rhs, np.maximum(self.tol * np.linalg.norm(b0, axis=0), a))
-            x[:, cols] = xk + (d if trans == "N" else self.m[:, None] * (self.phi @ d))
+            x[:, cols] = xk + (d if trans == "N" else self.m[:, None] * (self._phi @ d))
             st = SolveStats(st.iterations + sc.iterations, max(st.residual, sc.residual),
                             sc.cond, st.solves, st.unconverged + sc.unconverged,
                             max(st.scaled, sc.scaled))
@@ -448,7 +452,7 @@ class MassSolver:
             c = self.lu.solve(np.ascontiguousarray(w))
             st = SolveStats(0, 0.0, self.cond, v.shape[1])
         elif self.method in ("cg", "cg-ilu"):
-            c, st = self._cg(self.phiT @ (self.m[:, None] * w))
+            c, st = self._cg(self._phiT @ (self.m[:, None] * w))
         elif self.method == "ilu":
             c, st = self._refine(w, "N")
         elif self.method == "lumped":
@@ -471,7 +475,7 @@ class MassSolver:
             st = SolveStats(0, 0.0, self.cond, f.shape[1])
         elif self.method in ("cg", "cg-ilu"):
             ahat, st = self._cg(f, 0.0 if scale is None else self.tol * np.asarray(scale))
-            g = self.m[:, None] * (self.phi @ ahat)
+            g = self.m[:, None] * (self._phi @ ahat)
         elif self.method == "ilu":
             g, st = self._refine(f, "T", 0.0 if scale is None else self.tol * np.asarray(scale))
         elif self.method == "lumped":

@@ -54,6 +54,7 @@ from meshless.errors import Breakdown
 from meshless.geometry import Box
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.scheme import Evaluation, Scheme, register
+from meshless.sparse import RowParallel
 
 __all__ = ["EFG", "check_support", "Operators"]
 
@@ -136,13 +137,15 @@ class Operators:
         t2 = time.perf_counter()
         tm["shape"] = t2 - t1
         self.B = efg_cells.face_operator(self.faces, psi, n)
-        self.sub = self.psi_all = self.psi_allT = None
+        self.sub = self.psi_all = self.psi_all_mv = self.psi_allT = None
         tm["subcells"] = 0.0
         if subcells:
             ts = time.perf_counter()
             self.sub = efg_subcells.Subcells(self.faces, n)
             self.psi_all = sp.csr_matrix(both)
-            self.psi_allT = self.psi_all.T                  # CSC view, no copy
+            # the products with the dim columns of chat and of the subcell forces, row-parallel
+            self.psi_all_mv = RowParallel(self.psi_all)
+            self.psi_allT = RowParallel.transpose_of(self.psi_all)
             tm["subcells"] = time.perf_counter() - ts
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
         self.absBT = tuple(abs(b).T for b in self.B) if mass in efg_mass.ITERATIVE else None
@@ -653,7 +656,7 @@ class EFG(Scheme):
         Dsub = None
         if ev["merged"]:
             # the transpose of the merged force: D_K = sum over the subcells of K of D_r
-            Dsub = ops.sub.flux(ops.psi_all, chat)
+            Dsub = ops.sub.flux(ops.psi_all_mv, chat)
             D = np.bincount(ops.sub.cell, weights=Dsub, minlength=chat.shape[0])
         elif ev["cof"] is None:
             D = sum(B[a] @ chat[:, a] for a in range(dim))
@@ -672,7 +675,7 @@ class EFG(Scheme):
             # subcell fluxes (S1): the work of the subzonal pressures is heat, and xi follows (S3)
             sub = ops.sub
             if Dsub is None:
-                Dsub = ops.sub.flux(ops.psi_all, chat)
+                Dsub = ops.sub.flux(ops.psi_all_mv, chat)
             dU = dU - np.bincount(sub.cell, weights=ev["dp"] * Dsub, minlength=n)
             dxi = sub.xi_rate(Dsub)
             if self.hourglass_tau is not None:
