@@ -114,6 +114,21 @@ def test_compiled_ilu_substitutions_are_superlus(phi_and_masses, k):
             got = mine.solve(b, trans=trans)
             assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), trans
         np.testing.assert_array_equal(mine.solve(b[:, 0]), mine.solve(b)[:, 0])
+    # efg_mass.ilu factorises Phi in the reverse Cuthill-McKee order p: its solves are those of
+    # SuperLU's factors of Phi[p][:, p], with the order composed into the permutations
+    p = efg_mass.ordering(phi)
+    assert np.array_equal(np.sort(p), np.arange(n))
+    ref = spla.spilu(phi[p][:, p].tocsc(), drop_tol=efg_mass.ILU_DROP,
+                     fill_factor=efg_mass.ILU_FILL, permc_spec="NATURAL")
+    mine = efg_mass.ilu(phi)
+    b = rng.standard_normal((n, k))
+    for trans in ("N", "T"):
+        want = np.empty_like(b)
+        want[p] = np.stack([ref.solve(np.ascontiguousarray(b[p, c]), trans=trans)
+                            for c in range(k)], axis=1)
+        assert np.abs(mine.solve(b, trans=trans) - want).max() <= 1e-12 * np.abs(want).max()
+    with pytest.raises(ValueError, match=r"right-hand side has 3 rows"):
+        mine.solve(np.ones(3))
 
 
 def test_ilu_refinement_contracts_and_hands_a_stale_ilu_to_cg(phi_and_masses):

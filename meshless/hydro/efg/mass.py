@@ -49,6 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from meshless.errors import ConvergenceError, check_maxiter
 from meshless.sparse import RowParallel
@@ -165,23 +166,34 @@ def _ilu_solve(Lp, Li, Lx, Up, Ui, Ux, pr, pc, b, trans, out):
 
 
 class ILU:
-    """An incomplete LU of Phi (``scipy.sparse.linalg.spilu``) applied by compiled
+    """An incomplete LU of Phi (``scipy.sparse.linalg.spilu``, of Phi[p][:, p] for an order p)
+    applied by compiled
     substitutions (:func:`_ilu_solve`): SuperLU's own ``solve`` runs one column at a time
     under the GIL; this runs the columns in parallel, 1.4-2x faster on two cores for two
     columns at N = 1e5 (measured 2026-12-21: 23-38 ms against 48-78 ms for a solve and a
     transposed solve), the same numbers to round-off (3e-16 relative)."""
 
-    def __init__(self, superlu):
+    def __init__(self, superlu, p=None):
         L, U = superlu.L.tocsc(), superlu.U.tocsc()
         self.L, self.U = L, U
+        pr, pc = superlu.perm_r, superlu.perm_c
+        if p is not None:
+            # factors of A[p][:, p]: A x = b is A_p x[p] = b[p], so the order p composes into
+            # both of SuperLU's permutations (pr'[p] = pr, pc'[p] = pc)
+            pr2, pc2 = np.empty_like(pr), np.empty_like(pc)
+            pr2[p], pc2[p] = pr, pc
+            pr, pc = pr2, pc2
         self._args = (L.indptr, L.indices, L.data, U.indptr, U.indices, U.data,
-                      np.ascontiguousarray(superlu.perm_r), np.ascontiguousarray(superlu.perm_c))
+                      np.ascontiguousarray(pr), np.ascontiguousarray(pc))
         self.shape = superlu.shape
         self.nnz = superlu.nnz
 
     def solve(self, b, trans="N"):
         """A^-1 b, or A^-T b for ``trans="T"`` (b: (N,) or (N, k))."""
         b = np.asarray(b, dtype=float)
+        if b.shape[0] != self.shape[0]:
+            raise ValueError(f"ILU.solve: the factors are of a {self.shape[0]} x {self.shape[1]} "
+                             f"matrix, the right-hand side has {b.shape[0]} rows")
         B = np.ascontiguousarray(b.reshape(b.shape[0], -1))
         out = np.empty_like(B)
         _ilu_solve(*self._args, B, trans == "T", out)
@@ -204,12 +216,29 @@ def ilu(phi, drop_tol=ILU_DROP, fill_factor=ILU_FILL):
         the particle set (the message names the fix instead of SuperLU's "Factor is exactly
         singular").
     """
+    phi = sp.csr_matrix(phi)
+    p = ordering(phi)
     try:
-        return ILU(spla.spilu(sp.csc_matrix(phi), drop_tol=drop_tol, fill_factor=fill_factor))
+        lu = spla.spilu(sp.csc_matrix(phi[p][:, p]), drop_tol=drop_tol, fill_factor=fill_factor,
+                        permc_spec="NATURAL")
     except RuntimeError as exc:
         raise ValueError(f"efg mass='cg-ilu': the incomplete LU finds Phi singular ({exc}); the "
                          "MLS support is too wide or too narrow for this particle set: use kappa "
                          "about 2 (the default neighbour number of efg, not the SPH one)") from None
+    return ILU(lu, p)
+
+
+def ordering(phi):
+    """The symmetric reverse Cuthill-McKee order of Phi's pattern |Phi| + |Phi|^T
+    (``scipy.sparse.csgraph.reverse_cuthill_mckee``; George & Liu 1981 sec. 4.3), in which
+    :func:`ilu` factorises Phi without SuperLU's own column ordering. Measured on the stirred
+    2D set of 1e5 (``benchmarks/bench_efg.py``, drop 1e-6, fill 10): the factorisation 0.68-1.17
+    s against 1.44-2.1 s with COLAMD, 40 non-zeros a row against 62, the two solves of an
+    evaluation 64 against 96 ms, the same 2 sweeps a column. With SuperLU's NATURAL order
+    on the set as it comes (lattice order) the factors were as sparse (41 a row) but the
+    factorisation took 9.4 s."""
+    a = abs(sp.csr_matrix(phi))
+    return reverse_cuthill_mckee((a + a.T).tocsr(), symmetric_mode=True)
 
 
 def _lanczos_cond(alphas, betas):
