@@ -6,7 +6,8 @@ The talk's objection to EFG (Makino 2014, last slides): "even when we use explic
 just to obtain the time derivative, we need to solve implicit equation". This measures what that
 implicit equation costs. One run, side by side: a periodic perturbed square lattice of --n
 particles (offsets 0.1 spacing, a smooth Mach ~0.1 flow plus noise, as benchmarks/bench_hydro.py),
-``ssph`` at its default support (32 neighbours) and ``efg`` with its default mass solve
+``ssph`` at its defaults (``hydro.defaults("ssph", 2)``: the quintic spline at 40 neighbours) and
+``efg`` with its default mass solve
 (``mass="ilu"`` in 2D; ``--mass`` another, e.g. ``cg-ilu``; tol 1e-10) at its default support (kappa = 2, ~12.6 neighbours) in each frame:
 
 * ``updated``: cells, shape functions and the mass operator rebuilt at every evaluation (two per
@@ -37,7 +38,7 @@ import numpy as np
 
 from meshless import neighbors
 from meshless.geometry import Box
-from meshless.hydro import Simulation
+from meshless.hydro import Simulation, defaults
 from meshless.hydro.efg import cells as efg_cells
 from meshless.hydro.integrate import threads_for
 from meshless.hydro.efg.scheme import EFG
@@ -143,6 +144,7 @@ def summarise(name, prob, sim, sch, per, setup):
 
 
 ARGS = None
+SSPH = defaults("ssph", 2)
 
 
 def main(argv=None):
@@ -171,7 +173,7 @@ def main(argv=None):
     res = {}
     print(f"2D, N = {prob.x.shape[0]}, {a.repeats} repeats (updated, windowed: blocks of {a.window} steps), "
           f"seconds per step (median [min..max]); efg: mass={a.mass or 'default'}, tol 1e-10, kappa 2; ssph: "
-          f"32 neighbours")
+          f"its defaults ({SSPH['kernel']}, {SSPH['neighbours']:g} neighbours)")
     # every configuration set up first, then the repeats interleaved (ssph, efg, ssph, efg,
     # ...): a change of the machine's load hits every configuration alike, and each ratio is
     # also taken repeat by repeat

@@ -21,7 +21,8 @@ identity v . g = c . f holds exactly for any such M~ (docs/methods/efg-hydro.md)
 ``cg``        preconditioned CG on M, matrix-free through Phi and Phi^T, Jacobi preconditioner
               diag(M)_I = sum_K m_K Phi_KI^2
 ``cg-ilu``    CG on M with the preconditioner (L U)^-1 m^-1 (L U)^-T, L U = ILU(Phi)
-              (``spilu``, drop_tol 1e-6, fill_factor 10): an approximate M^-1, reusable while
+              (``spilu``, drop_tol 1e-6, fill_factor 10, in the reverse Cuthill-McKee order
+              of :func:`ordering`): an approximate M^-1, reusable while
               the particles move (built from an earlier Phi)
 ``ilu``       iterative refinement on Phi itself with the same ILU: Phi c = v and Phi^T g = f
               each by c <- c + (L U)^-1 (v - Phi c) (transposed for g), one triangular pair a
