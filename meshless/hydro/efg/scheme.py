@@ -143,9 +143,11 @@ class Operators:
             ts = time.perf_counter()
             self.sub = efg_subcells.Subcells(self.faces, n)
             self.psi_all = sp.csr_matrix(both)
-            # the products with the dim columns of chat and of the subcell forces, row-parallel
+            # Psi_all chat (dim columns) row-parallel; Psi_all^T stays scipy's CSC view (an
+            # explicit transpose for the parallel product cost more per window, ~150 ms at
+            # N = 1e5, than it saved, ~6 ms a product)
             self.psi_all_mv = RowParallel(self.psi_all)
-            self.psi_allT = RowParallel.transpose_of(self.psi_all)
+            self.psi_allT = self.psi_all.T                  # CSC view, no copy
             tm["subcells"] = time.perf_counter() - ts
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
         self.absBT = tuple(abs(b).T for b in self.B) if mass in efg_mass.ITERATIVE else None
