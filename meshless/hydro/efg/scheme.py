@@ -48,8 +48,8 @@ import scipy.sparse as sp
 from meshless import kernels as _kernels
 from meshless import mls
 
-from meshless.hydro.efg import cells as efg_cells, limiter as efg_limiter, mass as efg_mass, \
-    subcells as efg_subcells
+from meshless.hydro.efg import cells as efg_cells, edge_viscosity as efg_visc, \
+    limiter as efg_limiter, mass as efg_mass, subcells as efg_subcells
 from meshless.errors import Breakdown
 from meshless.geometry import Box
 from meshless.hydro.pairkernels import threads_for
@@ -57,6 +57,8 @@ from meshless.hydro.scheme import Evaluation, Scheme, register
 from meshless.sparse import RowParallel
 
 __all__ = ["EFG", "check_support", "Operators"]
+
+_NO_FACES = np.empty(0)
 
 #: default rebuild interval (steps) of the ``updated`` frame: 0 = every evaluation (1D), k (2D/3D)
 REBUILD_DEFAULT = {1: 0, 2: 10, 3: 10}
@@ -584,23 +586,22 @@ class EFG(Scheme):
         else:
             d = self.box.minimum_image(x[L] - x[K])
             nrm = d / np.sqrt((d * d).sum(axis=1))[:, None]
-        w = ((v[L] - v[K]) * nrm).sum(axis=1)
+        nrm = np.ascontiguousarray(nrm, dtype=float)
+        w = efg_visc.normal_jump(K, L, nrm, np.ascontiguousarray(v, dtype=float))
         comp = np.minimum(w, 0.0)
         tl = time.perf_counter()
         wq = comp if self.limiter == "none" else \
             np.where(w < 0.0, np.minimum(self._limited_jump(self.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
         self._t["limiter"] += time.perf_counter() - tl
         wQ = comp if self.limit_quadratic is False else wq
-        q = 0.5 * (rho[K] + rho[L]) * (self.cQ * wQ * wQ
-                                      + self.cL * 0.5 * (c[K] + c[L]) * (-wq))
-        if self.balsara and dim > 1:
-            q = q * self._balsara(fc, K, L, nrm, v, c, V, x.shape[0])
-        qa = q * fc.area
-        Fv = np.zeros_like(g)
-        for a in range(dim):
-            fa = qa * nrm[:, a]
-            Fv[:, a] = np.bincount(K, weights=-fa, minlength=x.shape[0]) \
-                + np.bincount(L, weights=fa, minlength=x.shape[0])
+        bal = self._balsara(fc, K, L, nrm, v, c, V, x.shape[0]) if self.balsara and dim > 1 \
+            else _NO_FACES
+        Fv, qa = efg_visc.forces(K, L, nrm, np.ascontiguousarray(fc.area, dtype=float),
+                                 np.ascontiguousarray(rho, dtype=float),
+                                 np.ascontiguousarray(c, dtype=float),
+                                 np.ascontiguousarray(wQ, dtype=float),
+                                 np.ascontiguousarray(wq, dtype=float), self.cQ, self.cL,
+                                 np.ascontiguousarray(bal, dtype=float), x.shape[0])
         Ftot = g + Fv
         if acc is not None:
             Ftot = Ftot + m[:, None] * acc
@@ -668,8 +669,8 @@ class EFG(Scheme):
         fc = ops.faces
         K, L = fc.owner, fc.neigh
         n = vb.shape[0]
-        work = ev["qa"] * ((vb[L] - vb[K]) * ev["nrm"]).sum(axis=1)      # <= 0 when compressing
-        heat = -0.5 * (np.bincount(K, weights=work, minlength=n) + np.bincount(L, weights=work, minlength=n))
+        # the viscous work q_f A_f w_f (<= 0 when compressing), half to each side as heat
+        heat = efg_visc.heating(K, L, ev["nrm"], ev["qa"], np.ascontiguousarray(vb, dtype=float), n)
         dU = -ev["P"] * D + heat
         dxi = None
         th = time.perf_counter()
