@@ -6,7 +6,8 @@
 field plus noise, u = 1.5, CFL time steps, every scheme at its own defaults
 (``hydro.defaults(scheme, 2)``: kernel, neighbours, viscosity). Each configuration is built
 and warmed up once (numba compilation and the first pair-list build excluded); then, in each
-of ``--repeats`` rounds, every configuration runs ``--steps`` full steps in turn through
+of ``--repeats`` rounds, every configuration runs ``--steps`` full steps (efg: one whole
+window of ``rebuild_every`` steps, so the rebuild is amortised as in a run) in turn through
 ``Simulation.advance_to`` (the engine's own path: the compiled driver for the (Z, y) family,
 the Python step for mfm and efg; H solve, pair-list rebuilds when due, evaluation,
 kick-drift-kick), so a ratio compares timings taken minutes apart at most on the same (shared)
@@ -61,6 +62,15 @@ def configurations():
     return out
 
 
+def window_steps(sim, steps):
+    """Steps a round times: ``steps``, or for a scheme that rebuilds its operators every k
+    steps (efg's windows, ``rebuild_every`` = 10 in 2D) a multiple of k, so that every round
+    holds one rebuild per k steps and the cost per step is the amortised one. (With rounds of
+    3 steps, one round in three held efg's rebuild: 4.2x and 7.9x ssph in one run.)"""
+    k = int(getattr(sim.scheme, "rebuild_every", 0) or 0)
+    return steps if k <= 0 else k * max(1, -(-steps // k))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=float, default=1e5, help="particles (a square number is used)")
@@ -72,8 +82,9 @@ def main(argv=None):
     prob = problem(int(a.n))
     n = prob.x.shape[0]
     confs = configurations()
-    print(f"2D, N = {n}, {numba.get_num_threads()} threads, {a.steps} steps x {a.repeats} rounds; "
-          "every scheme at its own defaults (hydro.defaults)")
+    print(f"2D, N = {n}, {numba.get_num_threads()} threads, {a.steps} steps x {a.repeats} rounds "
+          "(a scheme with operator windows: whole windows); every scheme at its own defaults "
+          "(hydro.defaults)")
     sims = {}
     for label, scheme, ngb in list(confs):
         try:
@@ -88,13 +99,14 @@ def main(argv=None):
             continue
         sims[label] = sim
     per = {label: [] for label, _, _ in confs}
+    steps = {label: window_steps(sims[label], a.steps) for label, _, _ in confs}
     for r in range(a.repeats):
         for label, _, _ in confs:
             sim = sims[label]
             t0 = time.perf_counter()
             # the engine's own path: the compiled driver for the (Z, y) family, many steps a call
-            sim.advance_to(1e9, max_steps=sim.steps + a.steps, step_budget=None)
-            per[label].append((time.perf_counter() - t0) / (a.steps * n))
+            sim.advance_to(1e9, max_steps=sim.steps + steps[label], step_budget=None)
+            per[label].append((time.perf_counter() - t0) / (steps[label] * n))
     print(f"{'configuration':28s} {'us/particle-step':>16s} "
           f"{'ratio to ssph (median, min..max)':>34s}")
     ref = np.array(per[confs[0][0]])
