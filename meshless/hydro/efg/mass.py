@@ -167,12 +167,11 @@ def _ilu_solve(Lp, Li, Lx, Up, Ui, Ux, pr, pc, b, trans, out):
 
 
 class ILU:
-    """An incomplete LU of Phi (``scipy.sparse.linalg.spilu``, of Phi[p][:, p] for an order p)
-    applied by compiled
-    substitutions (:func:`_ilu_solve`): SuperLU's own ``solve`` runs one column at a time
-    under the GIL; this runs the columns in parallel, 1.4-2x faster on two cores for two
-    columns at N = 1e5 (measured 2026-12-21: 23-38 ms against 48-78 ms for a solve and a
-    transposed solve), the same numbers to round-off (3e-16 relative)."""
+    """An incomplete LU of Phi (``scipy.sparse.linalg.spilu``, of Phi[p][:, p] for an order
+    p) applied by compiled substitutions (:func:`_ilu_solve`). SuperLU's own ``solve`` runs
+    one column at a time under the GIL; this runs the columns in parallel, 1.4-2x faster on
+    two cores for two columns at N = 1e5 (measured 2026-12-21: 23-38 ms against 48-78 ms for
+    a solve and a transposed solve), the same numbers to round-off (3e-16 relative)."""
 
     def __init__(self, superlu, p=None):
         L, U = superlu.L.tocsc(), superlu.U.tocsc()
@@ -223,8 +222,9 @@ def ilu(phi, drop_tol=ILU_DROP, fill_factor=ILU_FILL):
         lu = spla.spilu(sp.csc_matrix(phi[p][:, p]), drop_tol=drop_tol, fill_factor=fill_factor,
                         permc_spec="NATURAL")
     except RuntimeError as exc:
-        raise ValueError(f"efg mass='cg-ilu': the incomplete LU finds Phi singular ({exc}); the "
-                         "MLS support is too wide or too narrow for this particle set: use kappa "
+        raise ValueError(f"efg mass='ilu' / 'cg-ilu': the incomplete LU finds Phi singular "
+                         f"({exc}); the MLS support is too wide or too narrow for this particle "
+                         "set: use kappa "
                          "about 2 (the default neighbour number of efg, not the SPH one)") from None
     return ILU(lu, p)
 
