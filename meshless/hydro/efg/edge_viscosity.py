@@ -24,17 +24,23 @@ from numba import njit, prange
 __all__ = ["normal_jump", "forces", "heating"]
 
 
+@njit(cache=True, inline="always")
+def _jump(K, L, nrm, v, f):
+    """(v_L - v_K) . n_f of face f (the sum from 0, as numpy's ``sum(axis=1)``)."""
+    k, l = K[f], L[f]
+    s = 0.0
+    for a in range(nrm.shape[1]):
+        s += (v[l, a] - v[k, a]) * nrm[f, a]
+    return s
+
+
 @njit(parallel=True, cache=True)
 def normal_jump(K, L, nrm, v):
-    """w_f = (v_L - v_K) . n_f per face (the sum from 0, as numpy's ``sum(axis=1)``)."""
-    nf, dim = nrm.shape
+    """w_f = (v_L - v_K) . n_f per face."""
+    nf = nrm.shape[0]
     w = np.empty(nf)
     for f in prange(nf):
-        k, l = K[f], L[f]
-        s = 0.0
-        for a in range(dim):
-            s += (v[l, a] - v[k, a]) * nrm[f, a]
-        w[f] = s
+        w[f] = _jump(K, L, nrm, v, f)
     return w
 
 
@@ -65,15 +71,11 @@ def forces(K, L, nrm, area, rho, c, wQ, wq, cQ, cL, bal, n):
 @njit(cache=True)
 def heating(K, L, nrm, qa, v, n):
     """-(1/2) (sum over the faces of K + of L) of q_f A_f (v_L - v_K) . n_f, per particle."""
-    nf, dim = nrm.shape
+    nf = nrm.shape[0]
     HK = np.zeros(n)
     HL = np.zeros(n)
     for f in range(nf):
-        k, l = K[f], L[f]
-        s = 0.0
-        for a in range(dim):
-            s += (v[l, a] - v[k, a]) * nrm[f, a]
-        work = qa[f] * s
-        HK[k] += work
-        HL[l] += work
+        work = qa[f] * _jump(K, L, nrm, v, f)
+        HK[K[f]] += work
+        HL[L[f]] += work
     return -0.5 * (HK + HL)

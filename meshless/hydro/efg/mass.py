@@ -257,6 +257,15 @@ def _lanczos_cond(alphas, betas):
     return float(ev[-1] / ev[0]) if ev[0] > 0 else float("inf")
 
 
+def _start(b, tol, atol):
+    """(b, x = 0, ||b|| per column, the goal max(tol ||b||, atol), the column's scale
+    goal / tol = max(||b||, atol / tol)) of an iterative solve of the columns of b."""
+    b = np.asarray(b, dtype=float)
+    bn = np.sqrt((b * b).sum(axis=0))
+    goal = np.maximum(tol * bn, atol)
+    return b, np.zeros_like(b), bn, goal, goal / tol
+
+
 def pcg(matvec, precond, b, tol, maxiter, atol=0.0):
     """Preconditioned conjugate gradients for the SPD system A X = B, all columns at once.
 
@@ -283,12 +292,8 @@ def pcg(matvec, precond, b, tol, maxiter, atol=0.0):
         scaled = the largest ||r|| / max(||b||, atol / tol))
     """
     maxiter = check_maxiter(maxiter, "pcg maxiter")
-    b = np.asarray(b, dtype=float)
+    b, x, bn, goal, ref = _start(b, tol, atol)
     n, k = b.shape
-    x = np.zeros_like(b)
-    bn = np.sqrt((b * b).sum(axis=0))
-    goal = np.maximum(tol * bn, atol)
-    ref = goal / tol                     # the column's scale max(||b||, atol / tol)
     active = bn > goal
     r = b.copy()
     rel = np.zeros(k)
@@ -344,16 +349,12 @@ def refine(matvec, solve, b, tol, maxiter, atol=0.0, contraction=ILU_CONTRACTION
     1e5 (2 sweeps to tol 1e-10).
 
     Returns (x, stats, slow): ``slow`` marks the columns whose residual fell by less than
-    ``contraction`` in a sweep; they stop there, unconverged, for the caller to hand to a
-    Krylov solver (``stats`` counts them in ``unconverged`` only if they also hit maxiter).
+    ``contraction`` in a sweep; they stop there, for the caller to hand to a Krylov solver,
+    and are not counted in ``stats.unconverged`` (the Krylov solve reports its own).
     """
     maxiter = check_maxiter(maxiter, "refine maxiter")
-    b = np.asarray(b, dtype=float)
+    b, x, bn, goal, ref = _start(b, tol, atol)
     n, k = b.shape
-    x = np.zeros_like(b)
-    bn = np.sqrt((b * b).sum(axis=0))
-    goal = np.maximum(tol * bn, atol)
-    ref = goal / tol
     active = bn > goal
     slow = np.zeros(k, dtype=bool)
     rn = bn.copy()
