@@ -194,7 +194,7 @@ def report(results, out, quick):
                   "cpu_s": r["cpu_s"], "steps": r["steps"]} for p, r in acc],
                 out / "work_precision", ["problem", "scheme", "n", "error", "cpu_s", "steps"])
 
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = plt.subplots(figsize=(8.5, 5))
     for lab in dict.fromkeys(_label(p) for p, _ in step):
         pts = sorted((r["N"], r["s_per_step"]) for p, r in step if _label(p) == lab)
         ax.loglog(*zip(*pts), "o-", label=lab)
@@ -204,7 +204,7 @@ def report(results, out, quick):
         ax.loglog(ns, ref * ns / ns[0], "k:", label="O(N)")
     ax.set_xlabel("N (2D Gresho lattice)")
     ax.set_ylabel("seconds per step (best of 3)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))   # off the lines
     fig.tight_layout()
     fig.savefig(out / "step_time.png", dpi=110)
     plt.close(fig)
