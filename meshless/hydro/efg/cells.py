@@ -37,7 +37,17 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["Faces", "cells", "face_operator"]
+__all__ = ["Faces", "SurfaceFaces", "cells", "face_operator", "vacuum_generators"]
+
+#: free surfaces (2D): a vacuum generator is put at x_K + l_K e for each of ``VACUUM_DIRECTIONS``
+#: directions e where no particle lies within ``VACUUM_CLEAR`` l_K of it (docs/methods/efg-hydro.md
+#: sec. 7.1)
+VACUUM_DIRECTIONS = 8
+VACUUM_CLEAR = 0.9
+#: ... and a cell still reaching farther than ``VACUUM_OPEN`` l_K from its generator gets one more,
+#: toward its farthest vertex (at most ``VACUUM_ROUNDS`` rounds)
+VACUUM_OPEN = 2.0
+VACUUM_ROUNDS = 3
 
 
 @dataclass
@@ -87,6 +97,36 @@ class Faces:
     vpts: np.ndarray | None = None
     fvert: np.ndarray | None = None
     frel: np.ndarray | None = None
+
+    surface: "SurfaceFaces | None" = None
+
+    @property
+    def n_faces(self) -> int:
+        return self.owner.size
+
+
+@dataclass
+class SurfaceFaces:
+    """The free-surface faces of a cell partition (2D): faces between a particle's cell and a
+    vacuum generator (a point that is not a particle: the cell is cut there, and the region
+    beyond is vacuum, p = 0). Each belongs to one cell only.
+
+    Attributes as :class:`Faces` (``owner`` the cell, ``normal`` outward, ``sep`` twice the
+    distance of the face from the generator, ``qp``/``qface``/``qn`` its quadrature), plus
+    ``fvert`` (ns, 2) (rows of the parent's ``vpts``), ``frel`` (ns, 2, dim) (the two vertices
+    relative to the owner) and ``generators`` (nv, dim), the vacuum generators.
+    """
+
+    owner: np.ndarray
+    area: np.ndarray
+    normal: np.ndarray
+    sep: np.ndarray
+    qp: np.ndarray
+    qface: np.ndarray
+    qn: np.ndarray
+    fvert: np.ndarray
+    frel: np.ndarray
+    generators: np.ndarray
 
     @property
     def n_faces(self) -> int:
@@ -185,19 +225,27 @@ def _finish(x, box, P, orig, pa, pb, area, qp, qface, qn):
                  qface=qface.astype(np.int64), qn=qn, volume=vol)
 
 
-def _cells_2d(x, box):
+def _cells_2d(x, box, vac=None):
     """Periodic Voronoi cells in 2D from the Delaunay triangulation (scipy.spatial.Delaunay) of
     the points and their images: the Voronoi edge dual to Delaunay edge (K, L) joins the
-    circumcentres of the two triangles sharing it."""
+    circumcentres of the two triangles sharing it. ``vac`` (nv, 2): vacuum generators, points
+    that take part in the triangulation but own no cell; the edges between a particle and one
+    of them are the free-surface faces (``Faces.surface``)."""
     from scipy.spatial import Delaunay
 
     n = x.shape[0]
     xw = box.wrap(x)
+    vw = None if vac is None or len(vac) == 0 else box.wrap(np.asarray(vac, float))
     margin = 4.0 * (box.volume / n) ** 0.5
     half = 0.5 * float(box.length.min())
     while True:
         margin = min(margin, half)
         P, orig = _images(xw, box, margin)
+        nn = P.shape[0]                       # P[:nn]: particles and images; P[nn:]: vacuum
+        if vw is not None:
+            Pv, _ = _images(vw, box, margin)
+            P = np.concatenate([P, Pv])
+            orig = np.concatenate([orig, np.full(Pv.shape[0], -1)])
         try:
             tri = Delaunay(P)
         except Exception as exc:  # qhull errors (coincident points, ...)
@@ -215,7 +263,11 @@ def _cells_2d(x, box):
                               axis=1) / d[:, None]
         touch = np.any(S < n, axis=1)
         R = np.linalg.norm(cc[touch] - A[touch], axis=1)
-        hull = np.any(nb[touch] < 0)
+        if vw is None:
+            hull = np.any(nb[touch] < 0)
+        else:
+            # the vacuum generators may be the hull: a cell is open only if its particle is on it
+            hull = bool(np.any(tri.convex_hull < n))
         if not hull and _inside(cc[touch], R, box, margin):
             break
         if margin >= half:
@@ -231,31 +283,145 @@ def _cells_2d(x, box):
     eb = S[t, (j + 2) % 3]
     one = (s_ > t)                       # each interior edge once (hull edges only between images)
     t, s_, ea, eb = t[one], s_[one], ea[one], eb[one]
+    if vw is not None:
+        va, vb = ea >= nn, eb >= nn
+        both = ~va & ~vb
+        # a surface face: an original particle and a vacuum generator (or its image)
+        sf = (va & (eb < n)) | (vb & (ea < n))
+        ts, ss = t[sf], s_[sf]
+        so = np.where(va[sf], eb[sf], ea[sf])
+        sg = np.where(va[sf], ea[sf], eb[sf])
+        t, s_, ea, eb = t[both], s_[both], ea[both], eb[both]
     keep, pa, pb = _keep_rule(ea, eb, n, orig)
     v0, v1 = cc[t[keep]], cc[s_[keep]]
-    e = v1 - v0
-    an = np.stack([e[:, 1], -e[:, 0]], axis=1)            # |e| times a unit normal of the edge
-    dvec = P[pb] - P[pa]
-    an *= np.where((an * dvec).sum(1) < 0.0, -1.0, 1.0)[:, None]
-    area = np.linalg.norm(e, axis=1)
-    g = 0.5 / np.sqrt(3.0)
+    area, qp, qface, qn = _edges(v0, v1, P[pb] - P[pa])
     nf = keep.size
-    qp = np.concatenate([v0 + (0.5 - g) * e, v0 + (0.5 + g) * e])
-    qface = np.concatenate([np.arange(nf), np.arange(nf)])
-    qn = np.concatenate([0.5 * an, 0.5 * an])
     fc = _finish(x, box, P, orig, pa, pb, area, qp, qface, qn)
     # the face end points (Voronoi vertices) for the subcells: unique triangles, and each
     # vertex relative to both generators in the face's own frame
-    tri = np.concatenate([t[keep], s_[keep]])
-    uniq, inv = np.unique(tri, return_inverse=True)
+    tri = [t[keep], s_[keep]]
+    if vw is not None:
+        tri += [ts, ss]
+    uniq, inv = np.unique(np.concatenate(tri), return_inverse=True)
     fc.vpts = box.wrap(cc[uniq])
-    fc.fvert = inv.reshape(2, nf).T.astype(np.int64)
+    fc.fvert = inv[:2 * nf].reshape(2, nf).T.astype(np.int64)
     frel = np.empty((nf, 2, 2, 2))
     for sd, gen in enumerate((P[pa], P[pb])):
         frel[:, sd, 0] = v0 - gen
         frel[:, sd, 1] = v1 - gen
     fc.frel = frel
+    if vw is not None:
+        ns = so.size
+        w0, w1 = cc[ts], cc[ss]
+        dvec = P[sg] - P[so]
+        sep = np.linalg.norm(dvec, axis=1)
+        sarea, sqp, sqface, sqn = _edges(w0, w1, dvec)
+        owner = orig[so].astype(np.int64)
+        np.add.at(fc.volume, owner, sarea * sep / 4.0)
+        srel = np.stack([w0 - P[so], w1 - P[so]], axis=1)
+        fc.surface = SurfaceFaces(owner=owner, area=sarea, normal=dvec / sep[:, None], sep=sep,
+                                  qp=box.wrap(sqp), qface=sqface, qn=sqn,
+                                  fvert=inv[2 * nf:].reshape(2, ns).T.astype(np.int64),
+                                  frel=srel, generators=vw)
     return fc
+
+
+def _edges(v0, v1, dvec):
+    """Length, 2-point Gauss points, their faces and weighted normals (oriented along dvec) of
+    the 2D faces from v0 to v1."""
+    e = v1 - v0
+    an = np.stack([e[:, 1], -e[:, 0]], axis=1)            # |e| times a unit normal of the edge
+    an *= np.where((an * dvec).sum(1) < 0.0, -1.0, 1.0)[:, None]
+    area = np.linalg.norm(e, axis=1)
+    g = 0.5 / np.sqrt(3.0)
+    nf = v0.shape[0]
+    qp = np.concatenate([v0 + (0.5 - g) * e, v0 + (0.5 + g) * e])
+    qface = np.concatenate([np.arange(nf), np.arange(nf)])
+    qn = np.concatenate([0.5 * an, 0.5 * an])
+    return area, qp, qface, qn
+
+
+def vacuum_generators(x, box, l):
+    """The vacuum generators of a free surface (2D; docs/methods/efg-hydro.md sec. 7.1): for
+    each particle K and each of ``VACUUM_DIRECTIONS`` directions e, the point x_K + l_K e where
+    no particle lies closer than ``VACUUM_CLEAR`` l_K (K itself is at l_K). The bisector of
+    K and its generator cuts K's cell half a spacing beyond it. Duplicates (closer than l/2 to an
+    earlier one) are dropped. Returns (nv, 2), wrapped into the box."""
+    from scipy.spatial import cKDTree
+
+    n, dim = x.shape
+    ang = 2.0 * np.pi * np.arange(VACUUM_DIRECTIONS) / VACUUM_DIRECTIONS
+    e = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    cand = (x[:, None, :] + l[:, None, None] * e[None]).reshape(-1, dim)
+    lc = np.repeat(l, VACUUM_DIRECTIONS)
+    return _clear(x, box, cand, lc, VACUUM_CLEAR)
+
+
+def _clear(x, box, cand, lc, clear):
+    """The candidates with no particle closer than clear * lc, without near-duplicates."""
+    from scipy.spatial import cKDTree
+
+    size = box.length
+    top = np.nextafter(size, 0)
+    tree = cKDTree(np.clip(box.wrap(x) - box.lo, 0.0, top), boxsize=size)
+    cw = np.clip(box.wrap(cand) - box.lo, 0.0, top)
+    d, _ = tree.query(cw)
+    ok = np.flatnonzero(d >= clear * lc)
+    if ok.size == 0:
+        return np.zeros((0, x.shape[1]))
+    pts, lk = cw[ok], lc[ok]
+    vt = cKDTree(pts, boxsize=size)
+    drop = np.zeros(ok.size, bool)
+    for i, js in enumerate(vt.query_ball_point(pts, 0.5 * lk)):
+        if not drop[i]:
+            for jj in js:
+                if jj > i:
+                    drop[jj] = True
+    return pts[~drop] + box.lo
+
+
+def _free_cells_2d(x, box, l):
+    """Cells cut by a free surface (2D): the Voronoi cells of the particles and their vacuum
+    generators (:func:`vacuum_generators`); a cell that still reaches beyond ``VACUUM_OPEN`` l_K
+    from its particle gets a generator toward its farthest vertex, for up to ``VACUUM_ROUNDS``
+    rounds."""
+    l = np.asarray(l, float)
+    vac = vacuum_generators(x, box, l)
+    for _ in range(VACUUM_ROUNDS + 1):
+        fc = _cells_2d(x, box, vac)
+        far, fdir = _farthest_vertex(fc, x.shape[0])
+        open_ = np.flatnonzero(far > VACUUM_OPEN * l)
+        if open_.size == 0:
+            return fc
+        cand = x[open_] + l[open_, None] * fdir[open_]
+        more = _clear(x, box, cand, l[open_], 0.5)
+        if more.size == 0:
+            break
+        vac = np.concatenate([vac, more])
+    K = int(open_[0])
+    raise ValueError(f"efg free surface: the cell of particle {K} (x = {x[K].tolist()}) still "
+                     f"reaches {far[K] / l[K]:.3g} spacings from it after {VACUUM_ROUNDS} rounds "
+                     "of vacuum generators; the particles are too sparse there (a spray): lower "
+                     "cfl, or use a scheme without cells")
+
+
+def _farthest_vertex(fc, n):
+    """Per cell: the largest distance from its generator to a vertex, and the unit direction."""
+    rel = [fc.frel[:, 0].reshape(-1, 2), fc.frel[:, 1].reshape(-1, 2)]
+    cell = [np.repeat(fc.owner, 2), np.repeat(fc.neigh, 2)]
+    if fc.surface is not None:
+        rel.append(fc.surface.frel.reshape(-1, 2))
+        cell.append(np.repeat(fc.surface.owner, 2))
+    rel, cell = np.concatenate(rel), np.concatenate(cell)
+    dist = np.linalg.norm(rel, axis=1)
+    order = np.lexsort((dist, cell))
+    last = np.r_[cell[order][1:] != cell[order][:-1], True]
+    far = np.zeros(n)
+    fdir = np.zeros((n, 2))
+    k = order[last]
+    far[cell[k]] = dist[k]
+    fdir[cell[k]] = rel[k] / np.maximum(dist[k], 1e-300)[:, None]
+    return far, fdir
 
 
 def _cells_3d(x, box):
@@ -309,7 +475,7 @@ def _cells_3d(x, box):
     return _finish(x, box, P, orig, pa, pb, area, qp, qface, qn)
 
 
-def cells(x, box) -> Faces:
+def cells(x, box, free_surface=None) -> Faces:
     """Conforming cells of the particles ``x`` in a fully periodic ``box``.
 
     1D: midpoint cells (faces halfway between cyclically consecutive particles). 2D/3D: Voronoi
@@ -322,6 +488,9 @@ def cells(x, box) -> Faces:
     ----------
     x : (N, dim) positions
     box : Box, periodic on every axis
+    free_surface : (N,) float or None
+        2D: the particles' spacings l_K; the cells are then cut by a free surface where the
+        particles end (vacuum generators, :func:`vacuum_generators`; ``Faces.surface``).
 
     Returns
     -------
@@ -337,6 +506,10 @@ def cells(x, box) -> Faces:
     _check_periodic(box, dim)
     if dim == 1:
         return _cells_1d(x, box)
+    if free_surface is not None:
+        if dim != 2:
+            raise ValueError(f"efg free surfaces are built in 2D only (got {dim}D)")
+        return _free_cells_2d(x, box, free_surface)
     if dim == 2:
         return _cells_2d(x, box)
     return _cells_3d(x, box)
@@ -348,8 +521,9 @@ def face_operator(faces: Faces, psi, n: int):
     Parameters
     ----------
     faces : Faces
-    psi : csr_matrix (nq, N)
-        Shape functions at the face quadrature points, Psi[q, I] = phi_I(y_q).
+    psi : csr_matrix (nq + nsq, N)
+        Shape functions at the face quadrature points, Psi[q, I] = phi_I(y_q): the interior
+        faces' points, then the free-surface faces' (``faces.surface``), if any.
     n : int
         Number of cells (particles).
 
@@ -357,16 +531,22 @@ def face_operator(faces: Faces, psi, n: int):
     -------
     tuple of csr_matrix
         B_a with B_a[K, I] = integral over the boundary of Omega_K of phi_I n_a
-        (Chen et al. 2001, sec. 3).
+        (Chen et al. 2001, sec. 3); a surface face enters its one cell only.
     """
     nq = faces.qface.size
     K = faces.owner[faces.qface]
     L = faces.neigh[faces.qface]
-    rows = np.concatenate([K, L])
-    cols = np.concatenate([np.arange(nq), np.arange(nq)])
+    rows = [K, L]
+    cols = [np.arange(nq), np.arange(nq)]
+    sf = faces.surface
+    if sf is not None:
+        rows.append(sf.owner[sf.qface])
+        cols.append(nq + np.arange(sf.qface.size))
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
     out = []
     for a in range(faces.normal.shape[1]):
         wn = faces.qn[:, a]
-        S = sp.csr_matrix((np.concatenate([wn, -wn]), (rows, cols)), shape=(n, nq))
+        vals = [wn, -wn] + ([sf.qn[:, a]] if sf is not None else [])
+        S = sp.csr_matrix((np.concatenate(vals), (rows, cols)), shape=(n, psi.shape[0]))
         out.append((S @ psi).tocsr())
     return tuple(out)

@@ -114,19 +114,22 @@ class Operators:
         return np.maximum(floor, np.maximum.reduceat(v2, self._inc_start))
 
     def __init__(self, x, H, box, m, order, kernel, mass, tol, maxiter, precond=None,
-                 cond=False, subcells=False, grow=False):
+                 cond=False, subcells=False, grow=False, surface=None):
         n = x.shape[0]
         self.x = x
         self.H = H
         tm = {}
         t0 = time.perf_counter()
-        self.faces = efg_cells.cells(x, box)
+        self.faces = efg_cells.cells(x, box, free_surface=surface)
         t1 = time.perf_counter()
         tm["cells"] = t1 - t0
-        # one MLS call for the particles (rows 0..n-1: Phi), the face points (Psi) and, with
-        # the subcells, the Voronoi vertices (2D)
+        # one MLS call for the particles (rows 0..n-1: Phi), the face points (Psi: the interior
+        # faces', then the free surface's) and, with the subcells, the Voronoi vertices (2D)
         nq = self.faces.qp.shape[0]
         parts = [x, self.faces.qp]
+        if self.faces.surface is not None:
+            parts.append(self.faces.surface.qp)
+            nq += self.faces.surface.qp.shape[0]
         if subcells and self.faces.vpts is not None:
             parts.append(self.faces.vpts)
         pts = np.concatenate(parts)
@@ -304,6 +307,13 @@ class EFG(Scheme):
         shape functions are then built, but the Voronoi cells of the edge particles still reach
         into the vacuum and their volume rates are extrapolated there (measured on the disc
         at n = 32: a negative volume in the first step; docs/methods/efg-hydro.md).
+    free_surface : None, True or False
+        2D: cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
+        vacuum generators (:func:`meshless.hydro.efg.cells.vacuum_generators`,
+        docs/methods/efg-hydro.md sec. 7.1). None (default): on where a non-periodic axis ends in
+        fluid rather than in a ghost wall; True also in a periodic box (vacuum regions inside
+        it); False refuses a free end, or with ``grow=True`` leaves the cells uncut (they reach
+        across the vacuum; the control of the cut, docs/methods/efg-hydro.md sec. 7.1).
     """
 
     name = "efg"
@@ -316,7 +326,7 @@ class EFG(Scheme):
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
                 "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
-                "limiter": None, "limit_quadratic": True, "grow": False}
+                "limiter": None, "limit_quadratic": True, "grow": False, "free_surface": None}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -373,30 +383,41 @@ class EFG(Scheme):
             raise ValueError("efg needs a box (periodic axes, or walls made of fixed ghost rows)")
         self.fixed = np.asarray(sim.state.fixed, bool)
         self.box = sim.box
+        fs = p["free_surface"]
+        if fs not in (None, True, False):
+            raise ValueError(f"efg free_surface={fs!r} must be None (a free surface where a "
+                             "non-periodic axis ends in fluid), True or False")
+        if fs and dim != 2:
+            raise ValueError(f"efg free_surface={fs!r}: free surfaces are built in 2D only "
+                             f"(got {dim}D)")
+        self.free_surface = bool(fs)
         if not np.all(sim.box.periodic):
             # walls: the ghost rows of fixed particles continue the lattice beyond each wall
             # (the hydrostatic problems); the cells and the shape functions are built in the
             # box made periodic on every axis, so the outermost ghost rows of the two walls face
             # each other across the wrap, as far from the fluid as the ghost rows are thick
-            # (docs/methods/efg-hydro.md sec. 7)
-            if not self.fixed.any():
-                raise ValueError("efg: a non-periodic axis needs walls of fixed ghost particles "
-                                 "(open boundaries are not implemented): use the problems' "
-                                 "boundary='periodic', or a problem with wall rows")
+            # (docs/methods/efg-hydro.md sec. 7). An end of fluid particles is a free surface
+            # (2D): the cells are cut there by vacuum generators (sec. 7.1)
             x = sim.state.x
             if np.any(x < sim.box.lo) or np.any(x >= sim.box.hi):
                 raise ValueError("efg walls: every particle (ghost rows included) must lie inside "
                                  "the box [lo, hi)")
             for a in np.flatnonzero(~np.asarray(sim.box.periodic)):
-                # both ends of a wall axis must be ghost rows: a free surface (fluid particles
-                # outermost, vacuum beyond) would face the other wall across the wrap
                 for end, sel in (("lower", np.argsort(x[:, a])[:max(1, len(x) // 50)]),
                                  ("upper", np.argsort(x[:, a])[-max(1, len(x) // 50):])):
-                    if not self.fixed[sel].all():
-                        raise ValueError(f"efg: the {end} end of axis {a} is not a wall of fixed "
-                                         "ghost particles (a free surface or an open boundary): "
-                                         "free surfaces are not implemented in efg (docs/methods/"
-                                         "efg-hydro.md sec. 10); use walls or a periodic axis")
+                    if self.fixed[sel].all():
+                        continue
+                    if dim == 2 and fs is None:
+                        self.free_surface = True
+                        continue
+                    if fs is False and p["grow"] is True:
+                        continue      # uncut cells reaching into the vacuum (the cut's control)
+                    why = ("free_surface=False" if fs is False else
+                           f"free surfaces are built in 2D only (got {dim}D)")
+                    raise ValueError(f"efg: the {end} end of axis {a} is not a wall of fixed "
+                                     f"ghost particles (a free surface or an open boundary), and "
+                                     f"{why}; use walls, a periodic axis, or (2D) "
+                                     "free_surface=None (docs/methods/efg-hydro.md sec. 7.1)")
             self.box = Box(sim.box.lo, sim.box.hi, periodic=True)
         hg = p["hourglass"]
         if hg is None:
@@ -457,6 +478,13 @@ class EFG(Scheme):
             rho0 = getattr(sim.problem, "rho", None)
             if rho0 is not None:
                 st.V = st.m / np.asarray(rho0, dtype=float)
+            elif self.free_surface:
+                from scipy.spatial import cKDTree
+                size = self.box.length
+                tree = cKDTree(np.clip(self.box.wrap(st.x) - self.box.lo, 0.0,
+                                       np.nextafter(size, 0)), boxsize=size)
+                l0 = tree.query(tree.data, k=2)[0][:, 1]        # the nearest neighbour's distance
+                st.V = efg_cells.cells(st.x, self.box, free_surface=l0).volume.copy()
             else:
                 st.V = efg_cells.cells(st.x, self.box).volume.copy()
             st.H = self._support(st.V)
@@ -501,7 +529,8 @@ class EFG(Scheme):
     def _build(self, sim, x, V, precond=None, cond=True):
         ops = Operators(np.array(x), self._support(V), self.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
-                        cond=cond, subcells=self.hourglass > 0, grow=bool(self.params["grow"]))
+                        cond=cond, subcells=self.hourglass > 0, grow=bool(self.params["grow"]),
+                        surface=np.asarray(V, float) ** 0.5 if self.free_surface else None)
         for k, v in ops.times.items():
             self.timers[k] = self.timers.get(k, 0.0) + v
         self._builds += 1

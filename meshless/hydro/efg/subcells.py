@@ -66,11 +66,13 @@ def supported(dim):
 
 
 class Subcells:
-    """The 2 nf subcells of a face set (rows 0..nf-1: the owners' side, nf..2nf-1: the
-    neighbours'), their geometry and the selection matrices of (S1).
+    """The 2 nf + ns subcells of a face set (rows 0..nf-1: the owners' side, nf..2nf-1: the
+    neighbours', then one per free-surface face), their geometry and the selection matrices
+    of (S1).
 
-    ``S[a]`` (2 nf, n + nq + nv) maps the shape functions at [particles, face quadrature
-    points, Voronoi vertices] to the subcell operator: B_sub,a = S[a] @ Psi_all.
+    ``S[a]`` (2 nf + ns, n + nq + nsq + nv) maps the shape functions at [particles, face
+    quadrature points, surface quadrature points, Voronoi vertices] to the subcell operator:
+    B_sub,a = S[a] @ Psi_all.
     """
 
     def __init__(self, faces, n):
@@ -81,12 +83,21 @@ class Subcells:
         nf = faces.n_faces
         nq = faces.qface.size
         K, L = faces.owner, faces.neigh
+        sf = faces.surface                    # free-surface faces: one subcell each (owner side)
+        ns = 0 if sf is None else sf.n_faces
+        nsq = 0 if sf is None else sf.qface.size
         self.n, self.nf, self.dim = n, nf, dim
-        self.cell = np.concatenate([K, L])
-        self.normal = np.concatenate([faces.normal, -faces.normal])
-        self.sep = np.concatenate([faces.sep, faces.sep])
         om = faces.area * faces.sep / (2.0 * dim)
-        self.omega = np.concatenate([om, om])
+        cell, normal, sep, omega = [K, L], [faces.normal, -faces.normal], [faces.sep, faces.sep], [om, om]
+        if sf is not None:
+            cell.append(sf.owner)
+            normal.append(sf.normal)
+            sep.append(sf.sep)
+            omega.append(sf.area * sf.sep / (2.0 * dim))
+        self.cell = np.concatenate(cell)
+        self.normal = np.concatenate(normal)
+        self.sep = np.concatenate(sep)
+        self.omega = np.concatenate(omega)
         self.omega_cell = np.bincount(self.cell, weights=self.omega, minlength=n)
         q = np.arange(nq)
         qf = faces.qface
@@ -101,6 +112,8 @@ class Subcells:
         # face parts: + qn on the owner's subcell, - qn on the neighbour's
         add(qf, n + q, faces.qn)
         add(nf + qf, n + q, -faces.qn)
+        if sf is not None:
+            add(2 * nf + sf.qface, n + nq + np.arange(nsq), sf.qn)
         if dim == 1:
             # internal side = the generator point, outward normal opposite to the face's
             add(np.arange(nf), K, -faces.normal)
@@ -109,18 +122,22 @@ class Subcells:
         else:
             an = faces.area[:, None] * faces.normal            # area vector, owner -> neighbour
             nv = faces.vpts.shape[0]
-            for sd, (gen, out) in enumerate(((K, an), (L, -an))):
-                z0, z1 = faces.frel[:, sd, 0], faces.frel[:, sd, 1]
+            sides = [(K, an, faces.frel[:, 0], faces.fvert, 0),
+                     (L, -an, faces.frel[:, 1], faces.fvert, nf)]
+            if sf is not None:
+                sides.append((sf.owner, sf.area[:, None] * sf.normal, sf.frel, sf.fvert, 2 * nf))
+            for gen, out, rel, fv, r0 in sides:
+                z0, z1 = rel[:, 0], rel[:, 1]
                 N0 = np.stack([z0[:, 1], -z0[:, 0]], axis=1)
                 s0 = np.where((N0 * z1).sum(axis=1) > 0.0, -1.0, 1.0)
                 N0 *= s0[:, None]
                 N1 = -out - N0                                  # closure of the triangle
-                r = sd * nf + np.arange(nf)
+                r = r0 + np.arange(gen.size)
                 add(r, gen, 0.5 * (N0 + N1))
-                add(r, n + nq + faces.fvert[:, 0], 0.5 * N0)
-                add(r, n + nq + faces.fvert[:, 1], 0.5 * N1)
+                add(r, n + nq + nsq + fv[:, 0], 0.5 * N0)
+                add(r, n + nq + nsq + fv[:, 1], 0.5 * N1)
         R, C = np.concatenate(rows), np.concatenate(cols)
-        shape = (2 * nf, n + nq + nv)
+        shape = (2 * nf + ns, n + nq + nsq + nv)
         self.S = tuple(sp.csr_matrix((np.concatenate(vals[a]), (R, C)), shape=shape)
                        for a in range(dim))
         self.ST = tuple(S.T.tocsr() for S in self.S)
@@ -129,8 +146,10 @@ class Subcells:
         if dim == 1:
             base = self.normal * (0.5 * self.sep)[:, None]
         else:
-            base = 0.5 * np.concatenate([faces.frel[:, 0, 0] + faces.frel[:, 0, 1],
-                                         faces.frel[:, 1, 0] + faces.frel[:, 1, 1]])
+            base = [faces.frel[:, 0, 0] + faces.frel[:, 0, 1], faces.frel[:, 1, 0] + faces.frel[:, 1, 1]]
+            if sf is not None:
+                base.append(sf.frel[:, 0] + sf.frel[:, 1])
+            base = 0.5 * np.concatenate(base)
         Q = np.stack([np.bincount(self.cell, weights=self.omega * base[:, a], minlength=n)
                       for a in range(dim)], axis=1) * (dim / (dim + 1.0))
         self.offset = -Q / np.maximum(self.omega_cell, 1e-300)[:, None]
