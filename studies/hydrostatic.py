@@ -22,8 +22,7 @@ settings; mfm and efg their own) and ``classic`` (the engine defaults before iss
 alpha = 1, cubic, 32 neighbours) at ratio 10 (quick; full: 10 and 100 and
 the free surface). **Unsupported schemes are rows, not crashes** (choice): every case runs,
 and a scheme that refuses the problem at set-up (mfm: "supports the ideal gas only" for the
-stiffened gas; efg: the free surface, a non-periodic axis not closed by ghost walls at both
-ends; efg runs air on water since issue 19) is recorded with
+stiffened gas) is recorded with
 status "unsupported: <its message>"; one that breaks down while running as "failed at t = ...".
 
 Tables: ``air_water.md`` (one scheme per row: v_rms/c_s at t = 1 at every ratio, ``default``
@@ -44,7 +43,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gravity: spurious "
                "v_rms/c_s of every scheme")
-VERSION = 1
+#: 2: efg runs the free surface (its cells cut by vacuum generators; it refused it in 1)
+VERSION = 2
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("air_water_vrms",)
 

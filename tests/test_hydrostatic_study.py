@@ -7,7 +7,8 @@
   (ssph > 30 x disph and > 30 x spsph in v_rms/c_s; ssph's interface rows move by ~0.85
   spacings and its interface pressure error is ~0.2, disph's and spsph's < 0.005 and < 0.002);
   mfm is quiet to t = 0.8, then goes unstable (round-off-seeded: a bound, not a pin); efg runs
-  walls since issue 19 and is the quietest (it refuses the free surface: a row "unsupported");
+  walls since issue 19 and is the quietest; it holds the free surface since its cut cells (the
+  quick end-to-end run below; tests/test_efg_free_surface.py);
 * with the ``classic`` settings (the engine defaults before issue 20: constant alpha = 1, cubic
   spline, 32 neighbours) DISPH's
   and SPSPH's light upper layer goes unstable after t ~ 0.6 (slow: v_rms/c_s at t = 1 of the same
@@ -251,13 +252,15 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
     a = (out / "air_water.md").read_text().splitlines()
     assert a[0] == "| scheme | settings | v_rms/c_s ratio 10 | status |"
     assert [ln.split(" | ")[0][2:] for ln in a[2:]] == ["disph", "mfm", "efg"]   # one per row
-    # efg runs air on water since issue 19 (walls of fixed ghost rows); it refused it before
-    # ("efg needs a box periodic on every axis"), so its refusal is now the free surface's row
+    # efg runs air on water since issue 19 (walls of fixed ghost rows), and the free surface
+    # since its cut cells (vacuum generators): both rows ok, the surface at rest
     assert a[4].startswith("| efg | default | ") and a[4].endswith(" | ok |")
     f = (out / "free_surface.md").read_text().splitlines()
     assert "| mfm | default | stiffened | 32 |" in f[3] and "supports the ideal gas only" in f[3]
-    assert f[4].startswith("| efg | default | stiffened | 32 |") and "unsupported" in f[4]
-    assert "is not a wall of fixed ghost particles (a free surface" in f[4]
+    assert f[4].startswith("| efg | default | stiffened | 32 |") and f[4].endswith(" | ok |")
+    cols = [c.strip() for c in f[0].strip("|").split("|")]
+    row = [c.strip() for c in f[4].strip("|").split("|")]
+    assert float(row[cols.index("surface_disp_dx")]) < 1e-3
     head = json.loads((out / "headline.json").read_text())
     assert set(head) == {"air_water_vrms"}
     e = head["air_water_vrms"]

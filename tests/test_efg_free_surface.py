@@ -1,0 +1,172 @@
+"""Must show (issue 19, Deliver 4): efg's free surface, cells cut by vacuum generators.
+
+* the cut cells on a jittered 2D slab with vacuum above and below: every cell closed (its area
+  vectors, surface faces included, sum to zero), the lattice slab's cells tile it exactly, the
+  SCNI patch test in every cell (a linear velocity's flux is its divergence times the volume),
+  sum_I b_IK = 0 (momentum) and sum_K sum_I b_IK = 0; the surface cells' subcells add up to them;
+* momentum to round-off at every evaluation and the semi-discrete energy identity on a jittered
+  slab with free surfaces (no gravity), the subzonal pressures active;
+* the stiffened-gas column (problems.free_surface, n = 32, t = 1): the top row moves < 0.05
+  spacings on average, the top rows' pressure error <= 0.05 rho g D; the same run with the cut
+  turned off (free_surface=False, grow=True: uncut cells reaching across the vacuum) breaks down;
+* a free end is refused in 1D and with free_surface=False, naming the fix.
+
+Measured values are printed (``pytest -s``).
+"""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from meshless import hydro, problems
+from meshless.errors import Breakdown
+from meshless.geometry import Box
+from meshless.hydro.efg import cells as efg_cells
+from meshless.hydro.efg.scheme import EFG, Operators
+from meshless.hydro.efg.subcells import Subcells
+from meshless.hydro.integrate import Simulation
+from meshless.particles import lattice, perturbed
+
+
+def slab(nx=12, ny=8, amp=0.2, seed=4):
+    """A fluid slab y in [0.25, 0.25 + ny/nx) of a periodic unit box, vacuum above and below."""
+    dx = 1.0 / nx
+    strip = Box([0.0, 0.0], [1.0, ny * dx], periodic=True)
+    x = lattice((nx, ny), strip)
+    if amp:
+        x = perturbed(x, amp, strip, seed=seed)
+    x = x + np.array([0.0, 0.25])
+    return x, Box([0.0, 0.0], [1.0, 1.0], periodic=True), dx
+
+
+def closure(fc, n):
+    out = np.zeros((n, 2))
+    sf = fc.surface
+    for a in range(2):
+        out[:, a] = (np.bincount(fc.owner, fc.area * fc.normal[:, a], minlength=n)
+                     - np.bincount(fc.neigh, fc.area * fc.normal[:, a], minlength=n)
+                     + np.bincount(sf.owner, sf.area * sf.normal[:, a], minlength=n))
+    return out
+
+
+def test_lattice_slab_cells_tile_it_and_close():
+    x, box, dx = slab(amp=0.0)
+    n = x.shape[0]
+    fc = efg_cells.cells(x, box, free_surface=np.full(n, dx))
+    sf = fc.surface
+    print(f"lattice slab: {sf.n_faces} surface faces, total length {sf.area.sum():.15f}, "
+          f"volumes {fc.volume.min() / dx**2:.15f}..{fc.volume.max() / dx**2:.15f} dx^2")
+    assert abs(sf.area.sum() - 2.0) < 1e-13               # the top and bottom lines, width 1
+    assert np.abs(fc.volume / dx ** 2 - 1.0).max() < 1e-12
+    assert np.abs(closure(fc, n)).max() < 1e-15
+    # the surface is half a spacing beyond the outer rows
+    top = x[:, 1].max()
+    ys = sf.qp[:, 1]
+    assert np.abs(np.minimum(np.abs(ys - (top + dx / 2)), np.abs(ys - (0.25 - 0.0)))).max() < 1e-13
+
+
+def test_jittered_slab_operator_identities():
+    x, box, dx = slab()
+    n = x.shape[0]
+    V = efg_cells.cells(x, box, free_surface=np.full(n, dx)).volume
+    ops = Operators(x, 2.0 * np.sqrt(V), box, np.full(n, 1.0 / n), 1, "cubic", "lu", 1e-10, 100,
+                    subcells=True, surface=np.sqrt(V))
+    fc = ops.faces
+    assert fc.surface is not None and fc.surface.n_faces >= 2 * 12
+    clo = np.abs(closure(fc, n)).max()
+    B = ops.B
+    rows = max(np.abs(B[a] @ np.ones(n)).max() for a in range(2))       # sum_I b_IK = 0
+    tot = max(abs((B[a] @ np.ones(n)).sum()) for a in range(2))
+    # the patch test: v = A x + b, D_K = tr(A) |Omega_K| in every cell (surface cells included)
+    # whose support does not cross the periodic x-wrap (a linear field is not periodic)
+    A = np.array([[0.3, -0.7], [0.5, 1.1]])
+    v = x @ A.T + np.array([0.2, -0.4])
+    c = v            # the nodal values are the coefficients of v itself (linear reproduction)
+    D = B[0] @ c[:, 0] + B[1] @ c[:, 1]
+    mid = (x[:, 0] > 0.35) & (x[:, 0] < 0.65)
+    surf = np.zeros(n, bool)
+    surf[fc.surface.owner] = True
+    assert (mid & surf).sum() >= 6
+    patch = np.abs(D / ops.vol - np.trace(A))[mid].max()
+    sub = ops.sub
+    Dsub = sub.flux(ops.psi_all, c)
+    subsum = np.abs(np.bincount(sub.cell, weights=Dsub, minlength=n) - D).max()
+    ok = (sub.omega > 1e-12 * dx ** 2) & mid[sub.cell]
+    subpatch = np.abs(Dsub / sub.omega - np.trace(A))[ok].max()
+    print(f"jittered slab: closure {clo:.1e}, rows {rows:.1e}, total {tot:.1e}, patch {patch:.1e}, "
+          f"subcells: sum {subsum:.1e}, patch {subpatch:.1e}")
+    assert clo < 1e-15 and rows < 1e-13 and tot < 1e-13
+    assert patch < 1e-11 and subsum < 1e-12 and subpatch < 1e-9
+    # a surface cell's columns do not sum to zero: uniform pressure pushes the surface out
+    assert max(np.abs(B[a].T @ np.ones(n)).max() for a in range(2)) > 0.1 * dx
+
+
+def slab_problem(amp=0.2, v=None):
+    x, box, dx = slab(amp=amp)
+    n = x.shape[0]
+    V = efg_cells.cells(x, box, free_surface=np.full(n, dx)).volume
+    m = np.full(n, 1.0 / n)
+    rho = m / V
+    rng = np.random.default_rng(2)
+    return SimpleNamespace(box=box, x=x, v=0.3 * rng.standard_normal(x.shape) if v is None else v,
+                           m=m, u=(1.0 + 0.3 * rng.random(n)) / ((2.0 / 3.0) * rho),
+                           gamma=5.0 / 3.0, t_end=1.0, fixed=None, accel=None, rho=rho,
+                           name="slab")
+
+
+@pytest.mark.parametrize("mass", ["lu", "ilu"])
+def test_free_slab_conserves_momentum_and_the_energy_identity(mass):
+    prob = slab_problem()
+    sch = EFG(free_surface=True, mass=mass, tol=1e-12)
+    sim = Simulation(prob, scheme=sch)
+    rate, scale = sim.rates_at()
+    assert sch.hourglass > 0
+    P0 = prob.m @ prob.v
+    res = hydro.run(slab_problem(), scheme=EFG(free_surface=True, mass=mass, tol=1e-12),
+                    max_steps=5, progress=False)
+    drift = np.abs(res.log["momentum"][-1] - P0).max() / np.abs(prob.m[:, None] * prob.v).sum()
+    print(f"free slab mass={mass}: energy rate {rate:.1e} of {scale:.1e}, momentum drift "
+          f"over 5 steps {drift:.1e}")
+    assert abs(rate) < 1e-13 * scale
+    assert drift < 1e-14
+
+
+@pytest.fixture(scope="module")
+def column():
+    prob = problems.get("free_surface", dim=2, n=32)
+    res = hydro.run(prob, scheme="efg", t_end=1.0, progress=False)
+    return prob, prob.metrics["surface"](prob, res.state, 1.0)
+
+
+def test_free_surface_column_stays_at_rest(column):
+    prob, m = column
+    par = prob.params
+    print(f"free surface efg n=32 t=1: top row mean {m['surface_mean'] / par['dx']:.2e} dx, max "
+          f"{m['surface_displacement_dx']:.2e} dx, pressure error {m['l1_p_surface']:.2e} rho g D, "
+          f"max |v|/c0 {m['mach_max']:.2e}")
+    assert abs(m["surface_mean"]) / par["dx"] < 0.05          # the issue's floor (2.1e-5 measured)
+    assert m["surface_displacement_dx"] < 0.05
+    assert m["l1_p_surface"] <= 0.05                            # (1.2e-3 measured)
+    assert m["mach_max"] < 1e-4
+
+
+def test_free_surface_without_the_cut_breaks_down():
+    # the same column with the cells left uncut: the top row's cells reach across the vacuum
+    # (a small headroom so that the periodic images still close them) and grow=True builds the
+    # shape functions there; measured: a breakdown at t = 0.81
+    prob = problems.get("free_surface", dim=2, n=32, headroom=0.125)
+    with pytest.raises(Breakdown) as err:
+        hydro.run(prob, scheme="efg", t_end=1.0, free_surface=False, grow=True, progress=False)
+    print(f"free surface efg without the cut: {err.value}")
+    assert err.value.t < 1.0
+
+
+def test_a_free_end_is_refused_where_it_is_not_built():
+    prob = problems.get("free_surface", dim=2, n=16)
+    with pytest.raises(ValueError, match=r"upper end of axis 1 is not a wall .*free_surface=False"):
+        hydro.run(prob, scheme="efg", free_surface=False, progress=False, max_steps=1)
+    with pytest.raises(ValueError, match="free surfaces are built in 2D only"):
+        hydro.run(problems.get("free_surface", dim=1, n=50), scheme="efg", progress=False,
+                  max_steps=1)
+    with pytest.raises(ValueError, match="free_surface='yes'"):
+        hydro.run(prob, scheme="efg", free_surface="yes", progress=False, max_steps=1)
