@@ -26,8 +26,9 @@ Settings: ``default`` (the library defaults, docs/defaults.md: the SPH family wi
 Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the former ``flow``
 settings; mfm and efg their own); the full mode adds ``classic`` (the engine defaults before
 issue 20: constant alpha = 1, cubic, 32) for the Gresho vortex at
-32^2 and 64^2 and the disc at n = 64 to 2 orbits. Schemes that refuse a problem (efg has no
-MLS support for the empty corners of the disc's box) or break down are rows with their status.
+32^2 and 64^2 and the disc at n = 64 to 2 orbits. Schemes that refuse a problem or break down
+are rows with their status (efg refused the disc until issue 19 cut its cells at the vacuum of
+the box's corners and centre; it now runs and breaks down at 0.43 orbit at n = 32).
 
 Tables: ``gresho.md`` (scheme, settings, n, L1 binned / per particle, E0 at t = 1, status),
 ``gresho_order.md`` (fitted orders), ``shear.md`` (break-up time in orbits, dispersion,
@@ -48,7 +49,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("Gresho convergence and E0 noise, Keplerian-disc shear noise and break-up time, "
                "for every scheme")
-VERSION = 1
+#: 2: efg runs the disc (cells cut at the vacuum; it was "unsupported" in 1)
+VERSION = 2
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("e0_noise", "gresho_order")
 

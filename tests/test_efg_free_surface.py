@@ -170,3 +170,30 @@ def test_a_free_end_is_refused_where_it_is_not_built():
                   max_steps=1)
     with pytest.raises(ValueError, match="free_surface='yes'"):
         hydro.run(prob, scheme="efg", free_surface="yes", progress=False, max_steps=1)
+
+
+@pytest.mark.parametrize("kw", [{}, {"rebuild_every": 0}])
+def test_free_surface_restart_is_bitwise(tmp_path, kw):
+    # the cut cells are rebuilt from the stored positions (windows: the window's reference)
+    from meshless import testing
+    testing.assert_restart_bitwise(problems.get("free_surface", dim=2, n=16), EFG(**kw),
+                                   tmpdir=tmp_path, stop=lambda n: n // 2 + 1, t_end=0.02)
+
+
+def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
+    # issue 19, Deliver 5: the disc's empty corners and centre are free surfaces (the default
+    # cuts the cells there; it refused the disc before). Measured at n = 32: the ring velocity
+    # error stays below the study's 0.01 threshold (0.0089 at 0.4 orbit) and the run breaks
+    # down at 0.50 orbit (0.43 in the noise study, whose samples land the time steps on its
+    # times; ssph breaks up at 0.56): a particle of the inner edge, whose evolved volume has
+    # grown ~12x, reaches V < 0 or u < 0. The same to the step over one-ulp perturbed starts.
+    prob = problems.get("shear", n=32, orbits=1.0)
+    P = prob.params["orbit"]
+    sch = EFG()
+    with pytest.raises(Breakdown) as err:
+        hydro.run(prob, scheme=sch, t_end=P, progress=False)
+    orbit = err.value.t / P
+    r = np.hypot(*(sch._ops.x[err.value.particle] - prob.box.lo - 0.5 * prob.box.length))
+    print(f"disc efg n=32: breakdown at {orbit:.4f} orbits, particle at r = {r:.3f}")
+    assert sch.free_surface
+    assert 0.45 < orbit < 0.55

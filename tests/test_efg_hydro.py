@@ -99,14 +99,18 @@ def test_operator_identities_on_jittered_sets(dim, n):
 
 def test_a_vacuum_bordered_set_is_refused_with_the_cause_and_grow_closes_its_cells():
     """The Keplerian disc fills an annulus of its periodic box: the Voronoi cells of its edge
-    particles reach the box corners. The default refuses with the cause (the farthest face
-    point, its distance from every particle); grow=True dilates the supports at the uncovered
+    particles reach the box corners. free_surface=False refuses with the cause (the farthest
+    face point, its distance from every particle); the default cuts the cells there (free
+    surfaces, tests/test_efg_free_surface.py); grow=True dilates the supports at the uncovered
     face points, and the SCNI identities then hold on every cell: closure and the column sums
     to round-off, the linear patch test on the cells with no dilated face point."""
     prob = problems.get("shear", dim=2, n=24)
     with pytest.raises(ValueError, match=r"do not fill the box.*reaches x = .*from the nearest "
-                                         r"particle.*grow=True"):
-        hydro.run(prob, scheme="efg", progress=False, max_steps=1)
+                                         r"particle.*free_surface=None or True.*grow=True"):
+        hydro.run(prob, scheme="efg", progress=False, max_steps=1, free_surface=False)
+    sch = EFG()
+    hydro.run(prob, scheme=sch, progress=False, max_steps=1)
+    assert sch.free_surface and sch._ops.faces.surface.n_faces > 0
     with pytest.raises(ValueError, match=r"efg grow='yes' must be True or False"):
         hydro.run(prob, scheme="efg", progress=False, max_steps=1, grow="yes")
     x, box = prob.x, prob.box

@@ -7,7 +7,8 @@
 * E0 noise of the Gresho particles at t = 1, n = 32 (the e0_noise headline) pinned.
 * Keplerian disc, n = 32: the break-up time (l1_v_ring > 0.01 or l1_sigma_ring > 0.25) per
   scheme pinned within 10%; mfm runs the 2 orbits, its velocity error below 0.01 for the first
-  orbit (its break-up is the Sigma criterion of its own number density); efg refuses the disc.
+  orbit (its break-up is the Sigma criterion of its own number density); efg breaks down at
+  0.43 orbit (cut cells at the vacuum; it refused the disc before issue 19's free surfaces).
 * The study's quick mode end to end on a reduced case list: tables, headline keys, figures.
 """
 import functools
@@ -55,12 +56,15 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
 #: mean |E0| of the Gresho particles (r < 0.4) at t = 1, n = 32
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
                "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2327}
-#: break-up time of the disc in orbits (shear.md; efg: unsupported). mfm's is its Sigma
+#: break-up time of the disc in orbits (shear.md). efg's is a breakdown (its cells cut at the
+#: vacuum since issue 19; it refused the disc before): negative V of an inner-edge particle at
+#: 0.430 orbit, before crossing a threshold (the same over one-ulp perturbed starts; 0.500 in a
+#: run without the study's sample times, tests/test_efg_free_surface.py). mfm's is its Sigma
 #: criterion (its 16-neighbour number density on the sheared lattice, docs/methods/mfm.md),
 #: measured 0.267 after its issue-20 rework, earlier than every SPH variant's, while its ring
 #: velocity error stays below 0.01 to 1 orbit (test_disc_break_up_ssph_mfm)
 MEASURED_BREAK = {"ssph": 0.5634, "ssph-ac": 0.5615, "disph": 0.3614, "ydisph": 0.4452,
-                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.2670, "efg": None}
+                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.2670, "efg": 0.4301}
 
 
 def check_gresho(scheme):
@@ -161,7 +165,9 @@ def test_noise_study_quick_end_to_end(tmp_path, monkeypatch):
     s = (out / "shear.md").read_text().splitlines()
     assert s[0].startswith("| scheme | settings | n | n_particles | orbits_run | t_break_orbits |")
     assert "dispersion(0.1)" in s[0] and "e0_mean(0.3)" in s[0]
-    assert "unsupported: ValueError" in s[3]           # efg on the disc
+    # efg on the disc: its cells cut at the vacuum since issue 19 (it was "unsupported"); at
+    # n = 16 it breaks down at t = pi/2 (a row with its status and the samples before it)
+    assert s[3].startswith("| efg |") and "failed at t = " in s[3]
     head = json.loads((out / "headline.json").read_text())
     assert set(head) == {"gresho_order", "e0_noise"}
     assert head["gresho_order"]["better"] == "higher"

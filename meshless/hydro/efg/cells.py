@@ -385,7 +385,7 @@ def _free_cells_2d(x, box, l):
     generators (:func:`vacuum_generators`); a cell that still reaches beyond ``VACUUM_OPEN`` l_K
     from its particle gets a generator toward its farthest vertex, for up to ``VACUUM_ROUNDS``
     rounds."""
-    l = np.asarray(l, float)
+    l = nearest_distance(x, box) if l is None else np.asarray(l, float)
     vac = vacuum_generators(x, box, l)
     for _ in range(VACUUM_ROUNDS + 1):
         fc = _cells_2d(x, box, vac)
@@ -403,6 +403,15 @@ def _free_cells_2d(x, box, l):
                      f"reaches {far[K] / l[K]:.3g} spacings from it after {VACUUM_ROUNDS} rounds "
                      "of vacuum generators; the particles are too sparse there (a spray): lower "
                      "cfl, or use a scheme without cells")
+
+
+def nearest_distance(x, box):
+    """Distance from each particle to its nearest neighbour (minimum image): the spacing l_K
+    of the vacuum generators by default."""
+    from scipy.spatial import cKDTree
+    size = box.length
+    tree = cKDTree(np.clip(box.wrap(x) - box.lo, 0.0, np.nextafter(size, 0)), boxsize=size)
+    return tree.query(tree.data, k=2)[0][:, 1]
 
 
 def _farthest_vertex(fc, n):
@@ -488,9 +497,10 @@ def cells(x, box, free_surface=None) -> Faces:
     ----------
     x : (N, dim) positions
     box : Box, periodic on every axis
-    free_surface : (N,) float or None
-        2D: the particles' spacings l_K; the cells are then cut by a free surface where the
-        particles end (vacuum generators, :func:`vacuum_generators`; ``Faces.surface``).
+    free_surface : True, (N,) float or None
+        2D: cut the cells by a free surface where the particles end (vacuum generators,
+        :func:`vacuum_generators`; ``Faces.surface``), at the spacings l_K given, or with True
+        at each particle's nearest-neighbour distance (:func:`nearest_distance`).
 
     Returns
     -------
@@ -506,10 +516,10 @@ def cells(x, box, free_surface=None) -> Faces:
     _check_periodic(box, dim)
     if dim == 1:
         return _cells_1d(x, box)
-    if free_surface is not None:
+    if free_surface is not None and free_surface is not False:
         if dim != 2:
             raise ValueError(f"efg free surfaces are built in 2D only (got {dim}D)")
-        return _free_cells_2d(x, box, free_surface)
+        return _free_cells_2d(x, box, None if free_surface is True else free_surface)
     if dim == 2:
         return _cells_2d(x, box)
     return _cells_3d(x, box)

@@ -311,8 +311,9 @@ class EFG(Scheme):
         2D: cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
         vacuum generators (:func:`meshless.hydro.efg.cells.vacuum_generators`,
         docs/methods/efg-hydro.md sec. 7.1). None (default): on where a non-periodic axis ends in
-        fluid rather than in a ghost wall; True also in a periodic box (vacuum regions inside
-        it); False refuses a free end, or with ``grow=True`` leaves the cells uncut (they reach
+        fluid rather than in a ghost wall, or (2D) where the initial particles leave a periodic
+        box so empty that the uncut cells cannot be built (the Keplerian disc's corners); True
+        forces it on; False refuses a free end, or with ``grow=True`` leaves the cells uncut (they reach
         across the vacuum; the control of the cut, docs/methods/efg-hydro.md sec. 7.1).
     """
 
@@ -479,29 +480,32 @@ class EFG(Scheme):
             if rho0 is not None:
                 st.V = st.m / np.asarray(rho0, dtype=float)
             elif self.free_surface:
-                from scipy.spatial import cKDTree
-                size = self.box.length
-                tree = cKDTree(np.clip(self.box.wrap(st.x) - self.box.lo, 0.0,
-                                       np.nextafter(size, 0)), boxsize=size)
-                l0 = tree.query(tree.data, k=2)[0][:, 1]        # the nearest neighbour's distance
-                st.V = efg_cells.cells(st.x, self.box, free_surface=l0).volume.copy()
+                st.V = efg_cells.cells(st.x, self.box, free_surface=True).volume.copy()
             else:
                 st.V = efg_cells.cells(st.x, self.box).volume.copy()
             st.H = self._support(st.V)
             try:
                 ops = self._build(sim, st.x, st.V)
             except ValueError as exc:
-                gap = _vacuum_point(st.x, st.H, self.box) if "MLS order" in str(exc) else None
+                gap = _vacuum_point(st.x, st.H, self.box) \
+                    if "MLS order" in str(exc) and not self.free_surface else None
                 if gap is None:
                     raise
-                raise ValueError(
-                    f"efg: the particles do not fill the box. The Voronoi cells tile the whole "
-                    f"periodic box, so a cell face reaches x = {gap[0]} ({gap[1]:.3g} from the "
-                    f"nearest particle, {gap[2]:.3g} supports away), where no support covers it "
-                    f"and the MLS basis cannot be built. efg has no free surface or vacuum "
-                    f"boundary yet: fill the box, or use another scheme (grow=True dilates the "
-                    f"supports there, but the cells still reach into the vacuum). The MLS "
-                    f"error: {exc}") from None
+                if self.params["free_surface"] is None and self.dim == 2:
+                    # the particles leave vacuum inside a periodic box (the Keplerian disc's
+                    # corners): its borders are free surfaces
+                    self.free_surface = True
+                    ops = self._build(sim, st.x, st.V)
+                else:
+                    raise ValueError(
+                        f"efg: the particles do not fill the box. The Voronoi cells tile the "
+                        f"whole periodic box, so a cell face reaches x = {gap[0]} ({gap[1]:.3g} "
+                        f"from the nearest particle, {gap[2]:.3g} supports away), where no "
+                        f"support covers it and the MLS basis cannot be built. Cut the cells "
+                        f"there with free_surface=None or True (2D), fill the box, or use "
+                        f"another scheme (grow=True dilates the supports there, but the cells "
+                        f"still reach into the vacuum). The MLS error: {exc}") from None
+            ex["efg_free_surface"] = np.array([self.free_surface], dtype=np.int64)
             if self.hourglass > 0:
                 ex["efg_xi"] = np.zeros_like(st.x)
                 # the initial arrangement is the reference of the subzonal strains: xi = 0 at t = 0
@@ -511,6 +515,8 @@ class EFG(Scheme):
             if self.rebuild_every != 0:
                 self._set_reference(sim, st.x, st.V, 0, ops)
         else:
+            if "efg_free_surface" in ex:
+                self.free_surface = bool(ex["efg_free_surface"][0])
             if self.rebuild_every != 0:
                 # recompute the reference operators deterministically from the stored reference
                 self._ops = self._build(sim, ex["efg_X"], ex["efg_Vref"])
@@ -530,7 +536,7 @@ class EFG(Scheme):
         ops = Operators(np.array(x), self._support(V), self.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
                         cond=cond, subcells=self.hourglass > 0, grow=bool(self.params["grow"]),
-                        surface=np.asarray(V, float) ** 0.5 if self.free_surface else None)
+                        surface=True if self.free_surface else None)
         for k, v in ops.times.items():
             self.timers[k] = self.timers.get(k, 0.0) + v
         self._builds += 1
