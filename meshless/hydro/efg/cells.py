@@ -44,10 +44,12 @@ __all__ = ["Faces", "SurfaceFaces", "cells", "face_operator", "vacuum_generators
 #: sec. 7.1)
 VACUUM_DIRECTIONS = 8
 VACUUM_CLEAR = 0.9
-#: ... and a cell still reaching farther than ``VACUUM_OPEN`` l_K from its generator gets one more,
-#: toward its farthest vertex (at most ``VACUUM_ROUNDS`` rounds)
-VACUUM_OPEN = 2.0
-VACUUM_ROUNDS = 3
+#: ... and a cell still reaching farther than ``VACUUM_OPEN`` l_K from its generator (a vertex at
+#: the centre of an empty circle that large) gets one more, toward its farthest vertex (at most
+#: ``VACUUM_ROUNDS`` rounds); a cell reaching beyond ``VACUUM_FAR`` l_K after them is refused
+VACUUM_OPEN = 1.25
+VACUUM_FAR = 2.0
+VACUUM_ROUNDS = 4
 
 
 @dataclass
@@ -347,8 +349,6 @@ def vacuum_generators(x, box, l):
     no particle lies closer than ``VACUUM_CLEAR`` l_K (K itself is at l_K). The bisector of
     K and its generator cuts K's cell half a spacing beyond it. Duplicates (closer than l/2 to an
     earlier one) are dropped. Returns (nv, 2), wrapped into the box."""
-    from scipy.spatial import cKDTree
-
     n, dim = x.shape
     ang = 2.0 * np.pi * np.arange(VACUUM_DIRECTIONS) / VACUUM_DIRECTIONS
     e = np.stack([np.cos(ang), np.sin(ang)], axis=1)
@@ -357,8 +357,9 @@ def vacuum_generators(x, box, l):
     return _clear(x, box, cand, lc, VACUUM_CLEAR)
 
 
-def _clear(x, box, cand, lc, clear):
-    """The candidates with no particle closer than clear * lc, without near-duplicates."""
+def _clear(x, box, cand, lc, clear, existing=None):
+    """The candidates with no particle closer than clear * lc, none closer than lc / 2 to an
+    existing generator, and without near-duplicates among themselves (the first one kept)."""
     from scipy.spatial import cKDTree
 
     size = box.length
@@ -366,7 +367,11 @@ def _clear(x, box, cand, lc, clear):
     tree = cKDTree(np.clip(box.wrap(x) - box.lo, 0.0, top), boxsize=size)
     cw = np.clip(box.wrap(cand) - box.lo, 0.0, top)
     d, _ = tree.query(cw)
-    ok = np.flatnonzero(d >= clear * lc)
+    ok = d >= clear * lc
+    if existing is not None and len(existing):
+        d2, _ = cKDTree(np.clip(box.wrap(existing) - box.lo, 0.0, top), boxsize=size).query(cw)
+        ok &= d2 >= 0.5 * lc
+    ok = np.flatnonzero(ok)
     if ok.size == 0:
         return np.zeros((0, x.shape[1]))
     pts, lk = cw[ok], lc[ok]
@@ -382,9 +387,10 @@ def _clear(x, box, cand, lc, clear):
 
 def _free_cells_2d(x, box, l):
     """Cells cut by a free surface (2D): the Voronoi cells of the particles and their vacuum
-    generators (:func:`vacuum_generators`); a cell that still reaches beyond ``VACUUM_OPEN`` l_K
-    from its particle gets a generator toward its farthest vertex, for up to ``VACUUM_ROUNDS``
-    rounds."""
+    generators (:func:`vacuum_generators`). A cell with a vertex farther than ``VACUUM_OPEN``
+    l_K from its particle (the centre of an empty circle that large: vacuum) gets a generator
+    toward that vertex, for up to ``VACUUM_ROUNDS`` rounds; a cell still reaching beyond
+    ``VACUUM_FAR`` l_K is refused."""
     l = nearest_distance(x, box) if l is None else np.asarray(l, float)
     vac = vacuum_generators(x, box, l)
     for _ in range(VACUUM_ROUNDS + 1):
@@ -394,11 +400,14 @@ def _free_cells_2d(x, box, l):
         if open_.size == 0:
             return fc
         cand = x[open_] + l[open_, None] * fdir[open_]
-        more = _clear(x, box, cand, l[open_], 0.5)
+        more = _clear(x, box, cand, l[open_], 0.5, existing=vac)
         if more.size == 0:
             break
         vac = np.concatenate([vac, more])
-    K = int(open_[0])
+    bad = np.flatnonzero(far > VACUUM_FAR * l)
+    if bad.size == 0:
+        return fc
+    K = int(bad[np.argmax(far[bad] / l[bad])])
     raise ValueError(f"efg free surface: the cell of particle {K} (x = {x[K].tolist()}) still "
                      f"reaches {far[K] / l[K]:.3g} spacings from it after {VACUUM_ROUNDS} rounds "
                      "of vacuum generators; the particles are too sparse there (a spray): lower "
