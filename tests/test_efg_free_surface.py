@@ -197,3 +197,24 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     print(f"disc efg n=32: breakdown at {orbit:.4f} orbits, particle at r = {r:.3f}")
     assert sch.free_surface
     assert 0.45 < orbit < 0.55
+
+
+def test_a_standing_gravity_wave_has_the_linear_period():
+    # the cut cells move with the surface: a standing wave of amplitude 0.3 spacings
+    # (problems.free_surface(wave=0.3), n = 32, wavelength = the width 0.5, T = 1.77), inviscid
+    # and without the subzonal pressures. Measured: the mode amplitude at T/4 is 1.033 of the
+    # linear theory's, at T/2 it crosses zero (-0.036), what it leaves of the top row 0.013
+    # spacings at T/4. With the defaults the run goes unstable within T/2 (the subzonal
+    # pressures; docs/methods/efg-hydro.md sec. 7.1), and without them the top row's saw-tooth
+    # grows after T/2 (0.39 spacings at T): measured limits, not pinned.
+    prob = problems.get("free_surface", dim=2, n=32, wave=0.3)
+    T = prob.params["wave_period"]
+    res = hydro.run(prob, scheme="efg", t_end=0.5 * T, snapshots=[0.25 * T, 0.5 * T],
+                    hourglass=0.0, av={"alpha": 0.0, "beta": 0.0}, progress=False)
+    (t1, s1), (t2, s2) = res.snapshots
+    q, h = prob.metrics["wave"](prob, s1, t1), prob.metrics["wave"](prob, s2, t2)
+    print(f"standing wave efg: amplitude at T/4 {q['wave_amplitude']:.4f} (exact 1), at T/2 "
+          f"{h['wave_amplitude']:+.4f} (exact 0), rest of the top row {q['wave_noise_dx']:.4f} dx")
+    assert abs(q["wave_amplitude"] - 1.0) < 0.05
+    assert abs(h["wave_amplitude"]) < 0.1
+    assert q["wave_noise_dx"] < 0.05

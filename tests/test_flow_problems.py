@@ -203,6 +203,41 @@ def test_free_surface_initial_state():
     assert p.measure(s, 0.0)["surface_displacement"] == pytest.approx(1e-3, rel=1e-9)
 
 
+def test_free_surface_standing_wave_initial_state():
+    # the velocity is the gradient of the potential a omega/k cos(kx) cosh(ky)/sinh(kD), with
+    # omega^2 = g k tanh(k D): checked by finite differences of the potential at the particles;
+    # the floor's ghost rows are at rest; the mode metric is 0 at t = 0 and 1 for the top row
+    # displaced by the theory's f a cos(k x)
+    p = problems.get("free_surface", dim=2, n=32, wave=0.3, wave_mode=2)
+    par = p.params
+    k, om, a, D = par["wave_k"], par["wave_omega"], 0.3 * par["dx"], par["depth"]
+    assert k == pytest.approx(8 * np.pi) and om == pytest.approx(np.sqrt(k * np.tanh(k * D)))
+    mv = p.mask()
+
+    def phi(x):
+        return a * om / k * np.cos(k * x[:, 0]) * np.cosh(k * x[:, 1]) / np.sinh(k * D)
+    e = 1e-6
+    for c in range(2):
+        de = np.zeros(2)
+        de[c] = e
+        grad = (phi(p.x[mv] + de) - phi(p.x[mv] - de)) / (2 * e)
+        # the potential's time factor cos(omega t) is 1 at t = 0 (eta = a cos(kx) sin(omega t))
+        np.testing.assert_allclose(p.v[mv, c], grad, rtol=0, atol=1e-8 * a * om)
+    assert np.all(p.v[~mv] == 0.0)
+    s = p.initial_state()
+    w = p.measure(s, 0.0)
+    assert w["wave_amplitude"] == 0.0 and w["wave_noise_dx"] == 0.0 and w["wave_exact"] == 0.0
+    top = np.isclose(p.x[:, 1], D - 0.5 * par["dx"]) & mv
+    s["x"][top, 1] += par["wave_row_factor"] * a * np.cos(k * p.x[top, 0])
+    w = p.measure(s, 0.25 * par["wave_period"])
+    assert w["wave_amplitude"] == pytest.approx(1.0, rel=1e-12) and w["wave_noise_dx"] < 1e-12
+    assert w["wave_exact"] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="wave_mode=0"):
+        problems.get("free_surface", dim=2, n=32, wave=0.3, wave_mode=0)
+    with pytest.raises(ValueError, match="built in 2D"):
+        problems.get("free_surface", dim=1, n=50, wave=0.3)
+
+
 def test_free_surface_run_with_its_eos():
     p = problems.get("free_surface", dim=2, n=32)
     from meshless.hydro.integrate import Simulation

@@ -21,6 +21,18 @@ fixed ghost particles continuing the hydrostatic state below y = 0 (as in
 :mod:`meshless.problems.hydrostatic`); the cross-section is periodic; the box extends ``headroom``
 above the surface.
 
+**Standing wave** (``wave`` > 0, 2D): the layer starts at its rest positions with the velocity
+of a linear standing gravity wave of amplitude a = ``wave`` spacings and wavelength
+width / ``wave_mode`` (Lamb 1932, Hydrodynamics, sec. 228-229; the floor at y = 0 is rigid):
+potential phi = (a omega / k) cos(k x) cosh(k y) / sinh(k D) cos(omega t) shifted to start at
+eta = 0, i.e. v_x = -a omega sin(k x) cosh(k y) / sinh(k D), v_y = a omega cos(k x) sinh(k y) /
+sinh(k D), the surface eta = a cos(k x) sin(omega t), omega^2 = g k tanh(k D) (incompressible;
+the liquid's c0 = 10 sqrt(g D) moves omega by O((omega / (k c0))^2) < 1e-3). The metric
+``wave`` returns ``wave_amplitude``, the top row's cos(k x) displacement over the linear
+theory's at that row, f a with f = sinh(k (D - dx/2)) / sinh(k D) (so 1 at a quarter period),
+``wave_exact`` = sin(omega t), and ``wave_noise_dx``, the rms of what the mode leaves of the
+top row's displacement, in spacings.
+
 Metrics (:func:`surface_metrics`): ``mach_max`` = max_i |v_i| / c0 and ``mach_rms`` (spurious
 velocities, moving particles), ``surface_displacement`` = max |y_i(t) - y_i(0)| over the top row
 (also ``surface_displacement_dx`` in spacings) and ``surface_mean`` = mean displacement of the top
@@ -90,8 +102,24 @@ def surface_metrics(problem, state, t, layer, top, c0):
     return out
 
 
+def wave_metrics(problem, state, t, top):
+    """The standing wave's mode amplitude, the linear theory's and the rest (module docstring)."""
+    s = state_arrays(state)
+    if "x" not in s or not np.all(np.isfinite(s["x"])):
+        raise ValueError("the wave metrics need finite state.x; the run blew up")
+    par = problem.params
+    k, om, a, dx = par["wave_k"], par["wave_omega"], par["wave"] * par["dx"], par["dx"]
+    x0 = problem.x[top]
+    dy = s["x"][top, -1] - x0[:, -1]
+    mode = np.cos(k * x0[:, 0])
+    amp = 2.0 * np.mean(dy * mode)
+    return {"wave_amplitude": float(amp / (par["wave_row_factor"] * a)),
+            "wave_exact": float(np.sin(om * t)),
+            "wave_noise_dx": float(np.sqrt(np.mean((dy - amp * mode) ** 2)) / dx)}
+
+
 def build(dim=2, n=None, eos="stiffened", gamma=7.0, c0=None, g=1.0, depth=1.0, rho_s=1.0,
-          width=0.5, wall_rows=None, headroom=None, t_end=1.0):
+          width=0.5, wall_rows=None, headroom=None, t_end=1.0, wave=0.0, wave_mode=1):
     """Liquid layer with a free surface (module docstring).
 
     Parameters
@@ -115,6 +143,10 @@ def build(dim=2, n=None, eos="stiffened", gamma=7.0, c0=None, g=1.0, depth=1.0, 
         Empty space above the surface in the box (default = depth).
     t_end : float
         1.0.
+    wave : float
+        Amplitude of a standing gravity wave in spacings (0: at rest; 2D only).
+    wave_mode : int
+        Its wavelength is width / wave_mode.
 
     Returns
     -------
@@ -160,14 +192,37 @@ def build(dim=2, n=None, eos="stiffened", gamma=7.0, c0=None, g=1.0, depth=1.0, 
         yy = np.minimum(xx[:, -1], depth)
         return {"rho": layer.rho(yy), "v": np.zeros_like(xx), "p": layer.p(yy)}
 
+    v = np.zeros_like(x)
+    wave = float(wave)
+    wk = {}
+    if wave != 0.0:
+        if dim != 2:
+            raise ValueError(f"wave={wave!r}: the standing wave is built in 2D (got dim={dim})")
+        if not (isinstance(wave_mode, (int, np.integer)) and wave_mode >= 1):
+            raise ValueError(f"wave_mode={wave_mode!r} must be an integer >= 1")
+        if not (np.isfinite(wave) and wave > 0 and g > 0):
+            raise ValueError(f"wave={wave!r} must be a positive amplitude in spacings, with g > 0")
+        k = 2.0 * np.pi * wave_mode / width
+        om = float(np.sqrt(g * k * np.tanh(k * depth)))
+        amp = wave * dx
+        move = row >= 0
+        yy = x[move, -1]
+        v[move, 0] = -amp * om * np.sin(k * x[move, 0]) * np.cosh(k * yy) / np.sinh(k * depth)
+        v[move, -1] = amp * om * np.cos(k * x[move, 0]) * np.sinh(k * yy) / np.sinh(k * depth)
+        wk = dict(wave=wave, wave_mode=int(wave_mode), wave_k=float(k), wave_omega=om,
+                  wave_period=float(2.0 * np.pi / om),
+                  wave_row_factor=float(np.sinh(k * (depth - 0.5 * dx)) / np.sinh(k * depth)))
     params = dict(n=n, dim=dim, eos=eos, gamma=float(gamma), c0=c0, p_inf=float(p_inf), g=float(g),
                   depth=float(depth), rho_s=float(rho_s), width=float(width), wall_rows=kw, dx=dx,
                   headroom=headroom, rho_bottom=float(layer.rho(0.0)), p_bottom=float(layer.p(0.0)),
-                  n_particles=int(len(x)), n_fixed=int(fixed.sum()))
-    prob = Problem(name="free_surface", dim=dim, box=box, x=x, v=np.zeros_like(x), m=m, u=u,
+                  n_particles=int(len(x)), n_fixed=int(fixed.sum()), **wk)
+    metrics = {"surface": lambda pr, st, t: surface_metrics(pr, st, t, layer, top, c0)}
+    if wk:
+        metrics["wave"] = lambda pr, st, t: wave_metrics(pr, st, t, top)
+    prob = Problem(name="free_surface", dim=dim, box=box, x=x, v=v, m=m, u=u,
                    gamma=float(gamma), t_end=float(t_end), fixed=fixed, accel=gravity(dim, g),
                    reference=reference, params=params, rho=rho,
-                   metrics={"surface": lambda pr, st, t: surface_metrics(pr, st, t, layer, top, c0)},
+                   metrics=metrics,
                    description=f"liquid layer with a free surface ({eos} EOS, gamma {gamma:g}, "
                                f"c0 = {c0:.3g}), {kw} fixed ghost rows at the floor")
     prob.eos = law
