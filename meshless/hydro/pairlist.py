@@ -93,17 +93,21 @@ class VerletList:
         self.x0, self.Hs, self.builds = st["x0"], st["Hs"], int(st["builds"])
         self.indices, self.tr = _sort_rows_and_transpose(self.indptr, self.indices)
 
-    def compiled(self, mirror=None):
+    def compiled(self, mirror=None, stored=False):
         """The list as the compiled passes take it (:data:`meshless.hydro.pairkernels.Pairs`):
         the per-pair kernel-derivative buffer grown with the list, and the each-pair-once
-        scratch when numba runs one thread (``mirror``: force it on or off)."""
+        scratch when numba runs one thread (``mirror``: force it on or off). ``stored``: the
+        buffer holds two entries per pair (the kernel value and its derivative of a first
+        density pass, which ydisph's relaxation reuses in its last pass;
+        :func:`meshless.hydro.sph.volume_element._density`)."""
         npairs = self.indices.shape[0]
-        if self._dw.shape[0] < npairs:
-            self._dw = np.empty(int(1.25 * npairs) + 16)
+        need = 2 * npairs if stored else npairs
+        if self._dw.shape[0] < need:
+            self._dw = np.empty(int(1.25 * need) + 16)
         if mirror is None:
             mirror = numba.get_num_threads() == 1
         tr = self.tr if self.tr is not None else np.empty(0, dtype=np.int32)
-        return Pairs(self.indptr, self.indices, tr, self._dw[:npairs],
+        return Pairs(self.indptr, self.indices, tr, self._dw[:need],
                      pair_scratch(npairs) if mirror and tr.shape[0] else _NO_MIR, self.L, self.per)
 
     # -------------------------------------------------------------------------- building

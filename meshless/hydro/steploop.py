@@ -212,6 +212,8 @@ class CompiledStep:
         st = sim.state
         n, dim = st.n, sim.dim
         _, self.cfg = sim.scheme.compiled_hooks(sim.context)
+        from meshless.hydro.sph.flavour import Z_RELAX
+        self._stored = self.cfg.zmode == Z_RELAX      # ydisph's relaxation reuses its kernel values
         from meshless import kernels as _k
         from meshless.hydro.sph.flavour import work_arrays
         self.work = work_arrays(n, dim)
@@ -296,7 +298,8 @@ class CompiledStep:
                             self.hscratch["hmax"])
                 sub = Log(*(a[done:] for a in log))
                 code, k, t, dtk, land, i = _advance(self.cfg, aux, state,
-                                                    hs, self.engine, pairs.compiled(), self.pred,
+                                                    hs, self.engine,
+                                                    pairs.compiled(stored=self._stored), self.pred,
                                                     self.work, sub, tuple(run))
                 builds[done:done + k] = pairs.builds
                 done += k

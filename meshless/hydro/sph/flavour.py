@@ -174,7 +174,10 @@ def density_stage(zkind, zprm, zmode, x, v, u, H, m, Zt, Zin, yin, ratio, relax,
         stats[0] = k
         stats[1] = res
         stats[3] = 0.0 if converged else 1.0
-    _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, dmode, y, dy, yt, dyts, divv,
+    # the last pass: after a relaxation whose first pass stored w and w' (dwp of two entries
+    # per pair), read them rather than evaluate the kernel again (the same sums bitwise)
+    last = dmode + 2 if zmode == Z_RELAX and dwp.shape[0] >= 2 * indices.shape[0] > 0 else dmode
+    _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, last, y, dy, yt, dyts, divv,
              curl, ym, dwp)
     if zmode == Z_RELAX:
         for i in range(n):

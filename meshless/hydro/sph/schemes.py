@@ -122,7 +122,7 @@ class ZYScheme(Scheme):
         Zin, yin, ratio = self.inputs(sim, u, V)
         code, i = flavour.evaluate(self.config(sim), x, v, u, st.H, st.m, sim.Zt,
                                    (Zin, yin, ratio), np.ascontiguousarray(alpha, dtype=float),
-                                   sim.pairs.compiled(), w)
+                                   sim.pairs.compiled(stored=self.zmode == Z_RELAX), w)
         self.check(code, i, w, t, sim)
         msg = self.convergence_message(w.stats, sim)
         if msg:

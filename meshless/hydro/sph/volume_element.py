@@ -46,7 +46,11 @@ __all__ = ["density_sums", "grad_h", "forces", "implicit_volume", "ImplicitVolum
 def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, dyt, div, curl, ym,
              dwp):
     """mode 0: y only; 1: y, dy/dH, yt, dyt/dH and the mass density ym; 2: also div v, |curl v|;
-    -1: y only, from the kernel values a mode-0 pass stored in ``dwp`` at the same x and H.
+    -1: y only, from the kernel values a mode-0 pass stored in ``dwp`` at the same x and H;
+    3, 4: modes 1, 2 with w and w' read from such a pass (``dwp`` of two entries per pair:
+    mode 0 stores w' at ``npairs + p`` when there is room) instead of evaluated: the same
+    numbers, so the same sums bitwise (ydisph's last relaxation pass,
+    :func:`meshless.hydro.sph.flavour.density_stage`).
 
     ``dwp`` (one entry per pair, or empty): with mode >= 1, w'(r_ij / H_i) of every pair of
     row i with r_ij < H_i, 0 for the others, for the force pass at the same x and H
@@ -63,6 +67,11 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
     """
     keep = dwp.shape[0] > 0
     n, dim = x.shape
+    npairs = indices.shape[0]
+    two = dwp.shape[0] >= 2 * npairs         # room for w' beside w (mode 0 stores both)
+    stored = mode > 2
+    if stored:
+        mode -= 2
     sig = SIGMA[kid, dim - 1]
     if mode < 0:
         for i in prange(n):
@@ -97,10 +106,16 @@ def _density(x, v, H, Z, Zt, m, indptr, indices, L, per, kid, mode, y, dy, yt, d
                 continue
             r = np.sqrt(r2)
             q = r * ih
-            w, dw = shape(kid, dim, q)
+            if stored:
+                w = dwp[p]
+                dw = dwp[npairs + p]
+            else:
+                w, dw = shape(kid, dim, q)
             if keep:
                 if mode == 0:
                     dwp[p] = w
+                    if two:
+                        dwp[npairs + p] = dw
                 else:
                     # the force pass's own test is r < H_i (not r^2 < H_i^2): the same value
                     dwp[p] = dw if r < Hi else 0.0
