@@ -154,6 +154,11 @@ MUTANTS = [
            ("tests/test_hydro_schemes.py::test_ydisph_relaxation_pass_from_stored_weights_is_bitwise",
             "tests/test_hydro_schemes.py::test_ydisph_warm_start_predictor"),
            "ydisph's cached relaxation pass drops the self term of y (a wrong fixed point)"),
+    Mutant("schemes-ydisph-stored-derivative", "meshless/hydro/sph/volume_element.py",
+           "                    if two:\n                        dwp[npairs + p] = dw\n",
+           "                    if two:\n                        dwp[npairs + p] = dw * (1.0 + 1e-15)\n",
+           ("tests/test_hydro_schemes.py::test_ydisph_relaxation_pass_from_stored_weights_is_bitwise",),
+           "ydisph's last pass reads a kernel derivative one ulp off the evaluated one"),
     # ---- Riemann solver
     Mutant("riemann-shock-A-coefficient", "meshless/reference/riemann.py",
            "        a = 2.0 / ((g + 1.0) * rho_k)\n        b = (g - 1.0) / (g + 1.0) * p_k\n"

@@ -200,6 +200,23 @@ def test_ydisph_relaxation_pass_from_stored_weights_is_bitwise(dim):
     assert np.mean(buf == 0.0) > 0.2                             # the skin: stored zeros
     for Z in (Z1, Z2):
         assert np.array_equal(y_of(Z, -1, buf), y_of(Z, 0, np.empty(0)))
+    # the last pass (modes 3, 4 = 1, 2 from the stored w and w'): with room for both in the
+    # buffer, a mode 0 pass stores w' too, and every sum of the last pass (y, dy/dH, yt, dyt/dH,
+    # the mass density, div v, |curl v|) and the w' it leaves for the force pass are bitwise
+    # those of an evaluating pass, for a Z the first pass never saw
+    v = rng.standard_normal((n, dim))
+    two = np.full(2 * pl.npairs, np.nan)
+    assert np.array_equal(y_of(Z1, 0, two), first)
+    for mode in (1, 2):
+        ref = [np.empty(n) for _ in range(7)]
+        got = [np.empty(n) for _ in range(7)]
+        dw_ref, dw_got = np.empty(pl.npairs), two.copy()
+        _density(x, v, H, Z2, Z1, Z1, pl.indptr, pl.indices, L, per, kid, mode, *ref, dw_ref)
+        _density(x, v, H, Z2, Z1, Z1, pl.indptr, pl.indices, L, per, kid, mode + 2, *got, dw_got)
+        written = (0, 1, 2, 3, 6) if mode == 1 else range(7)     # y dy yt dyt [div curl] ym
+        for k in written:
+            assert np.array_equal(ref[k], got[k]), (mode, k)
+        assert np.array_equal(dw_ref, dw_got[:pl.npairs])
 
 @pytest.mark.parametrize("alpha", [0.3, 0.5, 0.8])
 def test_ydisph_warm_start_predictor(alpha):
