@@ -199,6 +199,7 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     assert 0.45 < orbit < 0.55
 
 
+@pytest.mark.full
 def test_a_standing_gravity_wave_has_the_linear_period():
     # the cut cells move with the surface: a standing wave of amplitude 0.3 spacings
     # (problems.free_surface(wave=0.3), n = 32, wavelength = the width 0.5, T = 1.77), inviscid
