@@ -219,3 +219,23 @@ def test_a_standing_gravity_wave_has_the_linear_period():
     assert abs(q["wave_amplitude"] - 1.0) < 0.05
     assert abs(h["wave_amplitude"]) < 0.1
     assert q["wave_noise_dx"] < 0.05
+
+
+def test_a_particle_cut_off_by_vacuum_has_a_closed_cell_and_no_face_maximum():
+    # a droplet 2.5 spacings above a slab of 4 rows (vacuum 8 spacings deep around the wrap):
+    # its cut cell has surface faces only (no neighbour across a face), is closed, and its face
+    # maximum (the time step's signal speed) is its own floor; found by the standing wave at
+    # c0 = 3, where face_max indexed past its array
+    x, box, dx = slab(ny=4, amp=0.0)
+    drop = np.array([[0.5 + 0.5 * dx, x[:, 1].max() + 2.5 * dx]])
+    x = np.concatenate([x, drop])
+    n = x.shape[0]
+    fc = efg_cells.cells(x, box, free_surface=True)
+    assert n - 1 not in set(fc.owner) | set(fc.neigh)
+    assert np.abs(closure(fc, n)[n - 1]).max() < 1e-14 * fc.surface.area.max()
+    # supports of 5 spacings, so that the slab's nodes reach the droplet's face points
+    ops = Operators(x, np.full(n, 5.0 * dx), box, np.full(n, 1.0 / n), 1, "cubic", "lu", 1e-10,
+                    100, surface=True)
+    floor = np.arange(n, dtype=float)
+    got = ops.face_max(np.full(ops.faces.n_faces, 1e3), floor)
+    assert got[n - 1] == n - 1 and np.all(got[:n - 1] == 1e3)

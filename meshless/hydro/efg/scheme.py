@@ -109,9 +109,15 @@ class Operators:
         return None if self.sub is None else self.sub.operator(self.psi_all)
 
     def face_max(self, values, floor):
-        """max(floor_K, max over the faces f of cell K of values_f), per particle."""
+        """max(floor_K, max over the faces f of cell K of values_f), per particle (floor_K alone
+        for a cell without interior faces: a particle cut off by a free surface)."""
         v2 = np.concatenate([values, values])[self._inc_order]
-        return np.maximum(floor, np.maximum.reduceat(v2, self._inc_start))
+        if self._inc_empty is None:
+            return np.maximum(floor, np.maximum.reduceat(v2, self._inc_start))
+        if v2.size == 0:
+            return np.array(floor, dtype=float, copy=True)
+        red = np.maximum.reduceat(v2, np.minimum(self._inc_start, v2.size - 1))
+        return np.maximum(floor, np.where(self._inc_empty, -np.inf, red))
 
     def __init__(self, x, H, box, m, order, kernel, mass, tol, maxiter, precond=None,
                  cond=False, subcells=False, grow=False, surface=None):
@@ -161,6 +167,8 @@ class Operators:
         inc = np.concatenate([self.faces.owner, self.faces.neigh])
         self._inc_order = np.argsort(inc, kind="stable")
         self._inc_start = np.searchsorted(inc[self._inc_order], np.arange(n))
+        empty = np.bincount(inc, minlength=n) == 0
+        self._inc_empty = empty if empty.any() else None
         t3 = time.perf_counter()
         tm["operator"] = t3 - t2 - tm["subcells"]          # exclusive of the subcells
         if mass in efg_mass.ILU_METHODS and precond is None:
