@@ -85,6 +85,9 @@ class Faces:
     frel : (nf, 2, 2, dim) float or None
         2D only: ``frel[f, s, j]`` = vertex j of face f minus the generator of side s (0: owner,
         1: neighbour), in the frame where the face was built (no wrapping).
+    surface : SurfaceFaces or None
+        2D with a free surface (``cells(..., free_surface=...)``): the faces between cells and
+        vacuum generators, which ``owner``/``neigh`` do not list; None otherwise.
     """
 
     owner: np.ndarray
@@ -99,7 +102,6 @@ class Faces:
     vpts: np.ndarray | None = None
     fvert: np.ndarray | None = None
     frel: np.ndarray | None = None
-
     surface: "SurfaceFaces | None" = None
 
     @property
