@@ -318,11 +318,11 @@ class EFG(Scheme):
     free_surface : None, True or False
         2D: cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
         vacuum generators (:func:`meshless.hydro.efg.cells.vacuum_generators`,
-        docs/methods/efg-hydro.md sec. 7.1). None (default): on where a non-periodic axis ends in
-        fluid rather than in a ghost wall, or (2D) where the initial particles leave a periodic
-        box so empty that the uncut cells cannot be built (the Keplerian disc's corners); True
-        forces it on; False refuses a free end, or with ``grow=True`` leaves the cells uncut (they reach
-        across the vacuum; the control of the cut, docs/methods/efg-hydro.md sec. 7.1).
+        docs/methods/efg-hydro.md sec. 7.1). None (default): on where a non-periodic axis ends
+        in fluid rather than in a ghost wall, or where the initial particles leave a periodic
+        box so empty that the uncut cells cannot be built (the Keplerian disc's corners);
+        True forces it on; False refuses a free end, or with ``grow=True`` leaves the cells
+        uncut, reaching across the vacuum (the control of the cut).
     """
 
     name = "efg"
