@@ -165,11 +165,73 @@ def test_a_free_end_is_refused_where_it_is_not_built():
     prob = problems.get("free_surface", dim=2, n=16)
     with pytest.raises(ValueError, match=r"upper end of axis 1 is not a wall .*free_surface=False"):
         hydro.run(prob, scheme="efg", free_surface=False, progress=False, max_steps=1)
-    with pytest.raises(ValueError, match="free surfaces are built in 2D only"):
-        hydro.run(problems.get("free_surface", dim=1, n=50), scheme="efg", progress=False,
+    with pytest.raises(ValueError, match="free surfaces are built in 1D and 2D only"):
+        hydro.run(problems.get("free_surface", dim=3, n=8), scheme="efg", progress=False,
                   max_steps=1)
     with pytest.raises(ValueError, match="free_surface='yes'"):
         hydro.run(prob, scheme="efg", free_surface="yes", progress=False, max_steps=1)
+
+
+# ---------------------------------------------------------------------------- 1D
+def test_1d_free_column_cells_and_conservation():
+    # a jittered 1D column in a periodic line with vacuum on both sides: the two end cells
+    # end half a spacing beyond their particles, the cells tile [first - l/2, last + l/2]
+    # exactly, sum_I b_IK = 0, and the free column's energy identity and momentum hold
+    rng = np.random.default_rng(7)
+    n, dx = 40, 1.0 / 80
+    x = (0.25 + dx * (np.arange(n) + 0.5 + 0.2 * rng.uniform(-1, 1, n)))[:, None]
+    box = Box([0.0], [1.0], periodic=True)
+    fc = efg_cells.cells(x, box, free_surface=True)
+    sf = fc.surface
+    lo, hi = np.argmin(x[:, 0]), np.argmax(x[:, 0])
+    assert sorted(sf.owner.tolist()) == sorted([lo, hi]) and fc.n_faces == n - 1
+    l_lo = np.sort(x[:, 0])[1] - x[lo, 0]
+    l_hi = x[hi, 0] - np.sort(x[:, 0])[-2]
+    span = (x[hi, 0] + 0.5 * l_hi) - (x[lo, 0] - 0.5 * l_lo)
+    assert abs(fc.volume.sum() - span) < 1e-15
+    V = fc.volume
+    # the subcells of the end cells: they add up to the cell, and a linear velocity's flux
+    # through each is its divergence times its length (1D: segments from the particle)
+    ops = Operators(x, 2.0 * V, box, np.full(n, 1.0 / n), 1, "cubic", "lu", 1e-10, 100,
+                    subcells=True, surface=True)
+    lin = 0.7 * x - 0.2
+    D = ops.B[0] @ lin[:, 0]
+    Dsub = ops.sub.flux(ops.psi_all, lin)
+    sub_sum = np.abs(np.bincount(ops.sub.cell, weights=Dsub, minlength=n) - D).max()
+    sub_patch = np.abs(Dsub / ops.sub.omega - 0.7).max()
+    patch = np.abs(D / ops.vol - 0.7).max()
+    print(f"1D free column: patch {patch:.1e}, subcells: sum {sub_sum:.1e}, patch {sub_patch:.1e}")
+    assert patch < 1e-12 and sub_sum < 1e-14 and sub_patch < 1e-11
+    m = np.full(n, 1.0 / n)
+    rho = m / V
+    prob = SimpleNamespace(box=box, x=x, v=0.3 * rng.standard_normal(x.shape), m=m,
+                           u=(1.0 + 0.3 * rng.random(n)) / ((2.0 / 3.0) * rho), gamma=5.0 / 3.0,
+                           t_end=1.0, fixed=None, accel=None, rho=rho, name="column")
+    sch = EFG(free_surface=True)
+    sim = Simulation(prob, scheme=sch)
+    rate, scale = sim.rates_at()
+    print(f"1D free column: energy rate {rate:.1e} of {scale:.1e}")
+    assert abs(rate) < 1e-13 * scale and sch.free_surface
+    P0 = prob.m @ prob.v
+    res = hydro.run(prob, scheme=EFG(free_surface=True), max_steps=20, progress=False)
+    assert np.abs(res.log["momentum"][-1] - P0).max() < 1e-15
+
+
+def test_1d_free_surface_column_at_rest_and_uncut():
+    # problems.free_surface in 1D (n = 100, t = 1): measured top particle 1.1e-5 spacings,
+    # pressure error of the top rows 3.8e-4 rho g D; uncut (free_surface=False, grow=True: the
+    # top cell reaches across the vacuum to the floor's ghosts) the top moves 0.034 spacings
+    # and the pressure error is 0.65 rho g D
+    prob = problems.get("free_surface", dim=1, n=100)
+    cut = prob.metrics["surface"](prob, hydro.run(prob, scheme="efg", t_end=1.0,
+                                                  progress=False).state, 1.0)
+    uncut = prob.metrics["surface"](prob, hydro.run(prob, scheme="efg", t_end=1.0, progress=False,
+                                                    free_surface=False, grow=True).state, 1.0)
+    print(f"1D free surface efg: top {cut['surface_displacement_dx']:.2e} dx, p error "
+          f"{cut['l1_p_surface']:.2e}; uncut {uncut['surface_displacement_dx']:.2e} dx, "
+          f"{uncut['l1_p_surface']:.2e}")
+    assert cut["surface_displacement_dx"] < 0.05 and cut["l1_p_surface"] <= 0.05
+    assert uncut["l1_p_surface"] > 10 * cut["l1_p_surface"] and uncut["l1_p_surface"] > 0.1
 
 
 @pytest.mark.parametrize("kw", [{}, {"rebuild_every": 0}])

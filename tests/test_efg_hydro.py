@@ -158,12 +158,16 @@ def test_sph_support_is_rejected_with_the_fix():
     with pytest.raises(ValueError, match="mass='nope'"):
         hydro.run(prob, scheme="efg", mass="nope", progress=False, max_steps=1)
     # issue 19: walls of fixed ghost rows are supported (Sod with walls: L1 8.48e-3, periodic
-    # 8.74e-3); a non-periodic axis without them (an open boundary) is refused with the fix
+    # 8.74e-3); a non-periodic axis without them is a free surface at both ends (cut cells,
+    # tests/test_efg_free_surface.py), or with free_surface=False refused with the fix
     x, box = jittered(1, 32)
     prob = uniform_problem(x, box)
     prob.box = Box([0.0], [1.0], periodic=False)
-    with pytest.raises(ValueError, match="fixed ghost particles"):
-        hydro.run(prob, scheme="efg", progress=False, max_steps=1)
+    with pytest.raises(ValueError, match="fixed ghost particles.*free_surface=False"):
+        hydro.run(prob, scheme="efg", progress=False, max_steps=1, free_surface=False)
+    sch = EFG()
+    hydro.run(prob, scheme=sch, progress=False, max_steps=1)
+    assert sch.free_surface
 
 
 # ---------------------------------------------------------------------------- conservation

@@ -355,16 +355,16 @@ def test_failure_records_from_breakdown_attributes():
 def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
     """Through the studies' helper (studies/_flows.py): a real breakdown of the engine (ssph on
     the 1D free surface, n = 8: u < 0 at particle 16) is "failed" with the engine's time,
-    particle and quantity; efg on a 1D free surface is "unsupported"; run_series keeps the samples
+    particle and quantity; mfm on the stiffened gas is "unsupported"; run_series keeps the samples
     before the breakdown.
 
     After the merge of issues 17, 19 and 20: ``problems.get`` defaults to the problem's own
     dimension (2 for free_surface, where n = 8 is refused at set-up: H larger than half the
     periodic box), so the 1D column is asked for by ``dim=1``; the breakdown is checked at the
     ``classic`` settings (cubic, constant viscosity: t_fail 0.0223, in the band; at the
-    defaults, quintic with the switch, it comes earlier, 0.0145); efg runs walls since issue 19
-    (the hydrostatic column it refused before), and refuses a 1D free surface instead (its
-    cut cells for free surfaces are 2D)."""
+    defaults, quintic with the switch, it comes earlier, 0.0145). The refusal is mfm's of the
+    stiffened gas: efg, the refusal here before, runs walls since issue 19 and free surfaces,
+    1D included, since its cut cells."""
     from meshless import problems
     from meshless.study import load_helper, studies_dir
     flows = load_helper(studies_dir() / "kh.py", "_flows")
@@ -376,9 +376,9 @@ def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
     assert rec["status"] == "failed" and rec["particle"] == 16 and rec["quantity"] == "u"
     assert 0.02 < rec["t_fail"] < 0.025 and "internal energy of particle 16" in rec["error"]
     with pytest.raises(flows.CaseFailed) as info:
-        flows.run(prob, "efg", t_end=0.05)
+        flows.run(prob, "mfm", t_end=0.05)
     assert info.value.record["status"] == "unsupported"
-    assert "free surfaces are built in 2D only (got 1D)" in info.value.record["error"]
+    assert "supports the ideal gas only" in info.value.record["error"]
     r = flows.run_series(prob, "ssph", [0.0, 0.01, 0.02, 0.03, 0.04],
                          lambda st, t: {"t": t}, **classic)
     assert r["t"] == [0.0, 0.01, 0.02] and r["status"] == "failed"

@@ -144,8 +144,13 @@ def _check_periodic(box, dim):
                          "use boundary='periodic'")
 
 
-def _cells_1d(x, box):
-    """Midpoint cells on a periodic line: faces between cyclically consecutive particles."""
+def _cells_1d(x, box, free=False):
+    """Midpoint cells on a periodic line: faces between cyclically consecutive particles.
+
+    ``free``: a gap wider than (1 + ``VACUUM_CLEAR``) times the larger nearest-neighbour
+    distance l of its two particles is vacuum (the 2D rule of :func:`vacuum_generators` on a
+    line): no face across it, and each of the two cells ends l/2 beyond its particle at a
+    surface face (``Faces.surface``; generators at x_K +- l_K)."""
     n = x.shape[0]
     L = float(box.length[0])
     xw = box.wrap(x)[:, 0]
@@ -156,14 +161,38 @@ def _cells_1d(x, box):
     if n < 3 or np.any(sep <= 0.0):
         raise ValueError("efg 1D cells: two particles coincide (or fewer than 3 particles); the "
                          "flow collapsed particles onto each other: lower cfl or raise the viscosity")
+    surface = None
+    if free:
+        # the nearest-neighbour distance of each particle (sorted order: the smaller gap)
+        gap_left = np.roll(sep, 1)
+        l_sorted = np.minimum(sep, gap_left)
+        l = np.empty(n)
+        l[order] = l_sorted
+        vac = sep > (1.0 + VACUUM_CLEAR) * np.maximum(l[K], l[R])
+        if vac.all():
+            raise ValueError("efg 1D free surface: every gap is vacuum (no two particles "
+                             "are neighbours); the particles are too sparse for cells")
+        sK, sR = K[vac], R[vac]
+        owner = np.concatenate([sK, sR]).astype(np.int64)
+        nrm = np.concatenate([np.ones(sK.size), -np.ones(sR.size)])[:, None]
+        ls = l[owner]
+        gens = xw[owner] + nrm[:, 0] * ls
+        ns = owner.size
+        surface = SurfaceFaces(owner=owner, area=np.ones(ns), normal=nrm, sep=ls,
+                               qp=box.wrap((xw[owner] + 0.5 * nrm[:, 0] * ls)[:, None]),
+                               qface=np.arange(ns, dtype=np.int64), qn=nrm.copy(), fvert=None,
+                               frel=None, generators=box.wrap(gens[:, None]))
+        K, R, sep = K[~vac], R[~vac], sep[~vac]
     qp = box.wrap((xw[K] + 0.5 * sep)[:, None])
-    nf = n
+    nf = K.size
     vol = np.zeros(n)
     np.add.at(vol, K, 0.5 * sep)
     np.add.at(vol, R, 0.5 * sep)
+    if surface is not None:
+        np.add.at(vol, surface.owner, 0.5 * surface.sep)
     return Faces(owner=K.astype(np.int64), neigh=R.astype(np.int64), area=np.ones(nf),
                  normal=np.ones((nf, 1)), sep=sep, qp=qp, qface=np.arange(nf, dtype=np.int64),
-                 qn=np.ones((nf, 1)), volume=vol)
+                 qn=np.ones((nf, 1)), volume=vol, surface=surface)
 
 
 def _images(x, box, margin):
@@ -509,9 +538,10 @@ def cells(x, box, free_surface=None) -> Faces:
     x : (N, dim) positions
     box : Box, periodic on every axis
     free_surface : True, (N,) float or None
-        2D: cut the cells by a free surface where the particles end (vacuum generators,
-        :func:`vacuum_generators`; ``Faces.surface``), at the spacings l_K given, or with True
-        at each particle's nearest-neighbour distance (:func:`nearest_distance`).
+        Cut the cells by a free surface where the particles end (``Faces.surface``). 2D: by
+        vacuum generators (:func:`vacuum_generators`) at the spacings l_K given, or with True
+        at each particle's nearest-neighbour distance (:func:`nearest_distance`). 1D: a gap
+        wider than 1.9 times its particles' spacing is vacuum (:func:`_cells_1d`).
 
     Returns
     -------
@@ -525,12 +555,14 @@ def cells(x, box, free_surface=None) -> Faces:
     x = np.ascontiguousarray(x, dtype=float)
     dim = x.shape[1]
     _check_periodic(box, dim)
+    if free_surface is not None and free_surface is not False:
+        if dim == 1:
+            return _cells_1d(x, box, free=True)
+        if dim != 2:
+            raise ValueError(f"efg free surfaces are built in 1D and 2D only (got {dim}D)")
+        return _free_cells_2d(x, box, None if free_surface is True else free_surface)
     if dim == 1:
         return _cells_1d(x, box)
-    if free_surface is not None and free_surface is not False:
-        if dim != 2:
-            raise ValueError(f"efg free surfaces are built in 2D only (got {dim}D)")
-        return _free_cells_2d(x, box, None if free_surface is True else free_surface)
     if dim == 2:
         return _cells_2d(x, box)
     return _cells_3d(x, box)

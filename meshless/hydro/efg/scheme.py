@@ -139,8 +139,10 @@ class Operators:
         if subcells and self.faces.vpts is not None:
             parts.append(self.faces.vpts)
         pts = np.concatenate(parts)
+        # beside a free surface a face point may lie beyond all but one support (a 1D end
+        # after a jitter): its supports are dilated there (grow), the others are unchanged
         sf = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
-                                 box=box, grow=grow)
+                                 box=box, grow=grow or self.faces.surface is not None)
         both = sf.phi
         self.dilation = sf.dilation
         self.phi = both[:n]
@@ -316,7 +318,7 @@ class EFG(Scheme):
         into the vacuum and their volume rates are extrapolated there (measured on the disc
         at n = 32: a negative volume in the first step; docs/methods/efg-hydro.md).
     free_surface : None, True or False
-        2D: cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
+        1D and 2D: cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
         vacuum generators (:func:`meshless.hydro.efg.cells.vacuum_generators`,
         docs/methods/efg-hydro.md sec. 7.1). None (default): on where a non-periodic axis ends
         in fluid rather than in a ghost wall, or where the initial particles leave a periodic
@@ -396,9 +398,9 @@ class EFG(Scheme):
         if fs not in (None, True, False):
             raise ValueError(f"efg free_surface={fs!r} must be None (a free surface where a "
                              "non-periodic axis ends in fluid), True or False")
-        if fs and dim != 2:
-            raise ValueError(f"efg free_surface={fs!r}: free surfaces are built in 2D only "
-                             f"(got {dim}D)")
+        if fs and dim == 3:
+            raise ValueError(f"efg free_surface={fs!r}: free surfaces are built in 1D and 2D "
+                             f"only (got {dim}D)")
         self.free_surface = bool(fs)
         if not np.all(sim.box.periodic):
             # walls: the ghost rows of fixed particles continue the lattice beyond each wall
@@ -416,16 +418,16 @@ class EFG(Scheme):
                                  ("upper", np.argsort(x[:, a])[-max(1, len(x) // 50):])):
                     if self.fixed[sel].all():
                         continue
-                    if dim == 2 and fs is None:
+                    if dim < 3 and fs is None:
                         self.free_surface = True
                         continue
                     if fs is False and p["grow"] is True:
                         continue      # uncut cells reaching into the vacuum (the cut's control)
                     why = ("free_surface=False" if fs is False else
-                           f"free surfaces are built in 2D only (got {dim}D)")
+                           f"free surfaces are built in 1D and 2D only (got {dim}D)")
                     raise ValueError(f"efg: the {end} end of axis {a} is not a wall of fixed "
                                      f"ghost particles (a free surface or an open boundary), and "
-                                     f"{why}; use walls, a periodic axis, or (2D) "
+                                     f"{why}; use walls, a periodic axis, or (1D/2D) "
                                      "free_surface=None (docs/methods/efg-hydro.md sec. 7.1)")
             self.box = Box(sim.box.lo, sim.box.hi, periodic=True)
         hg = p["hourglass"]
@@ -499,7 +501,7 @@ class EFG(Scheme):
                     if "MLS order" in str(exc) and not self.free_surface else None
                 if gap is None:
                     raise
-                if self.params["free_surface"] is None and self.dim == 2:
+                if self.params["free_surface"] is None and self.dim < 3:
                     # the particles leave vacuum inside a periodic box (the Keplerian disc's
                     # corners): its borders are free surfaces
                     self.free_surface = True

@@ -118,6 +118,8 @@ class Subcells:
             # internal side = the generator point, outward normal opposite to the face's
             add(np.arange(nf), K, -faces.normal)
             add(nf + np.arange(nf), L, faces.normal)
+            if sf is not None:
+                add(2 * nf + np.arange(ns), sf.owner, -sf.normal)
             nv = 0
         else:
             an = faces.area[:, None] * faces.normal            # area vector, owner -> neighbour
