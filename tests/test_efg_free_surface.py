@@ -245,10 +245,12 @@ def test_free_surface_restart_is_bitwise(tmp_path, kw):
 def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     # issue 19, Deliver 5: the disc's empty corners and centre are free surfaces (the default
     # cuts the cells there; it refused the disc before). Measured at n = 32: the ring velocity
-    # error stays below the study's 0.01 threshold (0.0089 at 0.4 orbit) and the run breaks
-    # down at 0.50 orbit (0.43 in the noise study, whose samples land the time steps on its
-    # times; ssph breaks up at 0.56): a particle of the inner edge, whose evolved volume has
-    # grown ~12x, reaches V < 0 or u < 0. The same to the step over one-ulp perturbed starts.
+    # error stays below the study's 0.01 threshold (0.0089 at 0.4 orbit), and the run breaks
+    # down at 0.46 orbit (0.43 in the noise study, whose samples land the time steps on its
+    # times; 0.50 before the surface faces' supports could grow; ssph breaks up at 0.56): a
+    # particle of the inner edge, whose evolved volume has grown ~10x, reaches V < 0 or u < 0.
+    # The same over one-ulp perturbed starts, but it moves with the time-step sequence, so the
+    # band is the one all three runs fall in.
     prob = problems.get("shear", n=32, orbits=1.0)
     P = prob.params["orbit"]
     sch = EFG()
@@ -258,7 +260,7 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     r = np.hypot(*(sch._ops.x[err.value.particle] - prob.box.lo - 0.5 * prob.box.length))
     print(f"disc efg n=32: breakdown at {orbit:.4f} orbits, particle at r = {r:.3f}")
     assert sch.free_surface
-    assert 0.45 < orbit < 0.55
+    assert 0.4 < orbit < 0.6
 
 
 @pytest.mark.full
