@@ -43,8 +43,9 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gravity: spurious "
                "v_rms/c_s of every scheme")
-#: 2: efg runs the free surface (its cells cut by vacuum generators; it refused it in 1)
-VERSION = 2
+#: 2: efg runs the free surface (its cells cut by vacuum generators; it refused it in 1);
+#: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed)
+VERSION = 3
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("air_water_vrms",)
 

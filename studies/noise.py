@@ -49,8 +49,9 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("Gresho convergence and E0 noise, Keplerian-disc shear noise and break-up time, "
                "for every scheme")
-#: 2: efg runs the disc (cells cut at the vacuum; it was "unsupported" in 1)
-VERSION = 2
+#: 2: efg runs the disc (cells cut at the vacuum; it was "unsupported" in 1); 3: efg's
+#: free-surface defaults (the evolved subzonal reference, relaxed)
+VERSION = 3
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("e0_noise", "gresho_order")
 

@@ -4,7 +4,8 @@ the mode amplitude over the linear theory's and the rest of the top row, every e
     python tests/standing_wave.py SCHEME PERIODS [key=value ...]
 
 e.g. ``python tests/standing_wave.py efg 1.5 hourglass=0.0`` or ``... spsph 1.5``; values are
-Python literals (``av="{'alpha': 0.0, 'beta': 0.0}"``). n = 32, a = 0.3 spacings, mode 1
+Python literals (``av="{'alpha': 0.0, 'beta': 0.0}"``); ``p.NAME=value`` sets a parameter of
+the problem (``p.n=64``). Default n = 32, a = 0.3 spacings, mode 1
 (docs/problems-2d.md, "Standing wave"; docs/methods/efg-hydro.md sec. 7.1). Prints one line per
 sample; a breakdown prints the engine's message. Not collected by pytest.
 """
@@ -20,7 +21,9 @@ from meshless import hydro, problems
 def main(argv):
     scheme, periods = argv[0], float(argv[1])
     kw = {k: ast.literal_eval(v) for k, v in (a.split("=", 1) for a in argv[2:])}
-    prob = problems.get("free_surface", dim=2, n=32, wave=0.3)
+    pkw = {"n": 32, "wave": 0.3}
+    pkw.update({k[2:]: kw.pop(k) for k in list(kw) if k.startswith("p.")})
+    prob = problems.get("free_surface", dim=2, **pkw)
     T = prob.params["wave_period"]
     times = list(np.linspace(0.0, periods * T, int(round(8 * periods)) + 1)[1:])
     t0 = time.perf_counter()

@@ -144,9 +144,11 @@ def test_free_surface_column_stays_at_rest(column):
     print(f"free surface efg n=32 t=1: top row mean {m['surface_mean'] / par['dx']:.2e} dx, max "
           f"{m['surface_displacement_dx']:.2e} dx, pressure error {m['l1_p_surface']:.2e} rho g D, "
           f"max |v|/c0 {m['mach_max']:.2e}")
-    assert abs(m["surface_mean"]) / par["dx"] < 0.05          # the issue's floor (2.1e-5 measured)
+    # the issue's floors; measured 7.7e-6 dx and 9.8e-4 with the free-surface defaults of the
+    # subzonal reference (2.1e-5 and 1.2e-3 with the geometric one)
+    assert abs(m["surface_mean"]) / par["dx"] < 0.05
     assert m["surface_displacement_dx"] < 0.05
-    assert m["l1_p_surface"] <= 0.05                            # (1.2e-3 measured)
+    assert m["l1_p_surface"] <= 0.05
     assert m["mach_max"] < 1e-4
 
 
@@ -246,11 +248,10 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     # issue 19, Deliver 5: the disc's empty corners and centre are free surfaces (the default
     # cuts the cells there; it refused the disc before). Measured at n = 32: the ring velocity
     # error stays below the study's 0.01 threshold (0.0089 at 0.4 orbit), and the run breaks
-    # down at 0.46 orbit (0.43 in the noise study, whose samples land the time steps on its
-    # times; 0.50 before the surface faces' supports could grow; ssph breaks up at 0.56): a
-    # particle of the inner edge, whose evolved volume has grown ~10x, reaches V < 0 or u < 0.
-    # The same over one-ulp perturbed starts, but it moves with the time-step sequence, so the
-    # band is the one all three runs fall in.
+    # down at 0.54 orbit (0.44 in the noise study, whose samples land the time steps on its
+    # times; 0.46 / 0.43 with the geometric subzonal reference, before the free-surface
+    # defaults; ssph breaks up at 0.56): a particle of the inner edge reaches V < 0 or u < 0.
+    # It moves with the time-step sequence, so the band is the one every measured run falls in.
     prob = problems.get("shear", n=32, orbits=1.0)
     P = prob.params["orbit"]
     sch = EFG()
@@ -263,26 +264,47 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     assert 0.4 < orbit < 0.6
 
 
+def test_free_surface_defaults_are_the_relaxed_evolved_reference():
+    # with a free surface in 2D the subzonal reference defaults to the evolved xi relaxed on
+    # 5 l / c (SURFACE_HOURGLASS; docs/methods/efg-hydro.md sec. 7.1); given values are kept,
+    # and periodic, walled and 1D runs keep their defaults
+    def used(prob, **kw):
+        sch = EFG(**kw)
+        hydro.run(prob, scheme=sch, max_steps=1, progress=False)
+        return sch.free_surface, sch.hourglass_ref, sch.hourglass_tau
+    surf = problems.get("free_surface", dim=2, n=16)
+    assert used(surf) == (True, "evolved", 5.0)
+    assert used(surf, hourglass_ref="geometric", hourglass_tau=2.0) == (True, "geometric", 2.0)
+    assert used(problems.get("gresho", n=16)) == (False, "geometric", None)
+    assert used(problems.get("free_surface", dim=1, n=32)) == (True, "evolved", None)
+
+
 @pytest.mark.full
-def test_a_standing_gravity_wave_has_the_linear_period():
+def test_a_standing_gravity_wave_keeps_its_period_and_amplitude():
     # the cut cells move with the surface: a standing wave of amplitude 0.3 spacings
-    # (problems.free_surface(wave=0.3), n = 32, wavelength = the width 0.5, T = 1.77), inviscid
-    # and without the subzonal pressures. Measured: the mode amplitude at T/4 is 1.033 of the
-    # linear theory's, at T/2 it crosses zero (-0.036), what it leaves of the top row 0.013
-    # spacings at T/4. With the defaults the run goes unstable within T/2 (the subzonal
-    # pressures; docs/methods/efg-hydro.md sec. 7.1), and without them the top row's saw-tooth
-    # grows after T/2 (0.39 spacings at T): measured limits, not pinned.
+    # (problems.free_surface(wave=0.3), n = 32, wavelength = the width 0.5, T = 1.77) with the
+    # free-surface defaults and the quadratic edge viscosity only. Measured: the mode amplitude
+    # at T/4 is 1.011 of the linear theory's, at 3T/4 -0.923 (spsph at its defaults -0.89), what
+    # it leaves of the top row 0.012 spacings. The control: the geometric reference (the
+    # periodic default) breaks down at 0.18 T (the rows below the surface disorder). With the
+    # default linear edge viscosity the run is stable but damped (0.83 at T/4, -0.47 at 3T/4:
+    # rho c_L c times the limiter's O(l^2) residual jump outweighs rho g a in a stiff liquid);
+    # a measured limit, not pinned.
     prob = problems.get("free_surface", dim=2, n=32, wave=0.3)
     T = prob.params["wave_period"]
-    res = hydro.run(prob, scheme="efg", t_end=0.5 * T, snapshots=[0.25 * T, 0.5 * T],
-                    hourglass=0.0, av={"alpha": 0.0, "beta": 0.0}, progress=False)
+    res = hydro.run(prob, scheme="efg", t_end=0.75 * T, snapshots=[0.25 * T, 0.75 * T],
+                    av={"alpha": 0.0, "beta": 2.0}, progress=False)
     (t1, s1), (t2, s2) = res.snapshots
     q, h = prob.metrics["wave"](prob, s1, t1), prob.metrics["wave"](prob, s2, t2)
-    print(f"standing wave efg: amplitude at T/4 {q['wave_amplitude']:.4f} (exact 1), at T/2 "
-          f"{h['wave_amplitude']:+.4f} (exact 0), rest of the top row {q['wave_noise_dx']:.4f} dx")
+    print(f"standing wave efg: amplitude at T/4 {q['wave_amplitude']:.4f} (exact 1), at 3T/4 "
+          f"{h['wave_amplitude']:+.4f} (exact -1), rest of the top row {h['wave_noise_dx']:.4f} dx")
     assert abs(q["wave_amplitude"] - 1.0) < 0.05
-    assert abs(h["wave_amplitude"]) < 0.1
-    assert q["wave_noise_dx"] < 0.05
+    assert abs(h["wave_amplitude"] + 1.0) < 0.15
+    assert max(q["wave_noise_dx"], h["wave_noise_dx"]) < 0.05
+    with pytest.raises((Breakdown, ValueError)) as err:
+        hydro.run(prob, scheme="efg", t_end=0.5 * T, hourglass_ref="geometric",
+                  av={"alpha": 0.0, "beta": 2.0}, progress=False)
+    print(f"standing wave efg, geometric reference: {type(err.value).__name__} {err.value}")
 
 
 def test_a_particle_cut_off_by_vacuum_has_a_closed_cell_and_no_face_maximum():

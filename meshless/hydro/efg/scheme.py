@@ -76,6 +76,10 @@ MIN_SINGULAR = 1e-3
 #: per dimension (docs/methods/efg-hydro.md sec. 11); k = 0 switches them off
 HOURGLASS_DEFAULT = {1: 1.0, 2: 0.3, 3: 0.0}
 HOURGLASS_REF_DEFAULT = {1: "evolved", 2: "geometric", 3: "geometric"}
+#: with a free surface in 2D the defaults are the evolved reference relaxed on this many l / c
+#: (docs/methods/efg-hydro.md sec. 7.1: the geometric xi disorders the rows below a moving
+#: surface, the unrelaxed evolved xi stiffens the standing wave)
+SURFACE_HOURGLASS = {"hourglass_ref": "evolved", "hourglass_tau": 5.0}
 
 
 #: limiters of the edge viscosity's linear reconstruction ("none": the raw jump, issue 9)
@@ -452,6 +456,7 @@ class EFG(Scheme):
             raise ValueError(f"efg hourglass_ref={ref!r}: choose 'geometric' (xi from the cells at "
                              "every rebuild, evolved in between) or 'evolved' (xi integrated only)")
         self.hourglass_ref = ref
+        self._surface_hourglass()
         lim = p["limiter"]
         if lim is None:
             lim = LIMITER_DEFAULT
@@ -505,6 +510,7 @@ class EFG(Scheme):
                     # the particles leave vacuum inside a periodic box (the Keplerian disc's
                     # corners): its borders are free surfaces
                     self.free_surface = True
+                    self._surface_hourglass()
                     ops = self._build(sim, st.x, st.V)
                 else:
                     raise ValueError(
@@ -527,6 +533,7 @@ class EFG(Scheme):
         else:
             if "efg_free_surface" in ex:
                 self.free_surface = bool(ex["efg_free_surface"][0])
+                self._surface_hourglass()
             if self.rebuild_every != 0:
                 # recompute the reference operators deterministically from the stored reference
                 self._ops = self._build(sim, ex["efg_X"], ex["efg_Vref"])
@@ -535,6 +542,15 @@ class EFG(Scheme):
                              "written with hourglass=0: restart with hourglass=0")
         if self.mass in efg_mass.ILU_METHODS and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
+
+    def _surface_hourglass(self):
+        """The 2D free-surface defaults of the subzonal reference (SURFACE_HOURGLASS) where
+        the user left hourglass_ref / hourglass_tau at None."""
+        if self.dim == 2 and self.free_surface:
+            if self.params["hourglass_ref"] is None:
+                self.hourglass_ref = SURFACE_HOURGLASS["hourglass_ref"]
+            if self.params["hourglass_tau"] is None:
+                self.hourglass_tau = SURFACE_HOURGLASS["hourglass_tau"]
 
     def default_equiv(self):
         return _kernels.unit_ball_volume(self.dim) * self.kappa ** self.dim
