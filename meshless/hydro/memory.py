@@ -28,8 +28,10 @@ BASE = 180 * 2 ** 20
 #: bytes per particle by scheme (fitted, about 10 % above the measured slopes, see the module
 #: docstring); other names: "default"
 BYTES_PER_PARTICLE = {"default": 900, "mfm": 1100, "efg": 13500}
-#: bytes per pair (CSR index, r, dx and the pair-length temporaries of one pass), by scheme
-BYTES_PER_PAIR = {"default": 150, "mfm": 210, "efg": 110}
+#: bytes per pair (CSR index, r, dx and the pair-length temporaries of one pass), by scheme;
+#: ydisph's relaxation keeps w' beside w in its pair buffer (measured +12 bytes per pair:
+#: gresho 128^2 / 192^2 peaks 296 / 455 MiB against ssph's 290 / 437)
+BYTES_PER_PAIR = {"default": 150, "mfm": 210, "efg": 110, "ydisph": 165}
 #: neighbour numbers of the schemes whose default is not the engine's (kept in step by a test)
 _DEFAULT_NGB = {1: 8.0, 2: 32.0, 3: 64.0}
 

@@ -304,10 +304,11 @@ class EFG(Scheme):
         (no subcells there); 0 switches them off.
     hourglass_ref : "evolved", "geometric" or None
         What xi (the particle's offset relative to its subzones) is: integrated from the
-        subcell fluxes (1D default), or the offset from the cell centroid relative to the
-        initial one, re-read at every rebuild (2D default).
+        subcell fluxes (1D default, and 2D with a free surface), or the offset from the cell
+        centroid relative to the initial one, re-read at every rebuild (2D default).
     hourglass_tau : float or None
-        Optional relaxation of xi on tau l / c (None: none).
+        Optional relaxation of xi on tau l / c (None: none; 5 in 2D with a free surface,
+        ``SURFACE_HOURGLASS``, docs/methods/efg-hydro.md sec. 7.1).
     limiter : "vanleer", "minmod" or "none"
         The edge viscosity acts on the jump left by a limited linear reconstruction of the
         velocities (:mod:`~meshless.hydro.efg.limiter`, sec. 11.3); "none": the raw jump.
