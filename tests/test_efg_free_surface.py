@@ -248,9 +248,10 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     # issue 19, Deliver 5: the disc's empty corners and centre are free surfaces (the default
     # cuts the cells there; it refused the disc before). Measured at n = 32: the ring velocity
     # error stays below the study's 0.01 threshold (0.0089 at 0.4 orbit), and the run breaks
-    # down at 0.54 orbit (0.44 in the noise study, whose samples land the time steps on its
-    # times; 0.46 / 0.43 with the geometric subzonal reference, before the free-surface
-    # defaults; ssph breaks up at 0.56): a particle of the inner edge reaches V < 0 or u < 0.
+    # down at 0.54 orbit (so does the noise study's run, whose ring error crosses its break-up
+    # threshold at 0.443; with the geometric subzonal reference, before the free-surface
+    # defaults, the breakdown came first, at 0.46 here and 0.43 in the study; ssph breaks up
+    # at 0.56): a particle of the inner edge reaches V < 0 or u < 0.
     # It moves with the time-step sequence, so the band is the one every measured run falls in.
     prob = problems.get("shear", n=32, orbits=1.0)
     P = prob.params["orbit"]

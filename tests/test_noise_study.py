@@ -57,10 +57,10 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
                "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2327}
 #: break-up time of the disc in orbits (shear.md). efg's is a breakdown (its cells cut at the
-#: vacuum since issue 19; it refused the disc before): negative V of an inner-edge particle at
-#: 0.443 orbit, before crossing a threshold (0.54 in a run without the study's sample times,
-#: tests/test_efg_free_surface.py; 0.430 and 0.46 before the free-surface defaults of the
-#: subzonal reference). mfm's is its Sigma
+#: vacuum since issue 19; it refused the disc before): its ring velocity error crosses 0.01 at
+#: 0.443 orbit, and the run breaks down at 0.54 (u < 0 at the inner edge; so does the run
+#: without the study's sample times, tests/test_efg_free_surface.py). Before the free-surface
+#: defaults of the subzonal reference it broke down first, at 0.430 (0.46 without the samples). mfm's is its Sigma
 #: criterion (its 16-neighbour number density on the sheared lattice, docs/methods/mfm.md),
 #: measured 0.267 after its issue-20 rework, earlier than every SPH variant's, while its ring
 #: velocity error stays below 0.01 to 1 orbit (test_disc_break_up_ssph_mfm)
