@@ -14,7 +14,12 @@ down as p -> 0 (issue 8). Measured here as spurious motion of a state that must 
   of the 4 rows at the interface;
 * **free surface** (``meshless.problems.free_surface``: stiffened gas, gamma 7, c0 = 10, p = 0
   at the surface; full mode adds the Tait equation): max and rms |v|/c0, the top row's
-  displacement (in spacings) and the pressure error of the top 4 rows.
+  displacement (in spacings) and the pressure error of the top 4 rows;
+* **a standing wave on the free surface** (the same column with ``wave=0.3``: Lamb's linear
+  standing gravity wave of amplitude 0.3 spacings, wavelength 0.5, period T = 1.77 at n = 32;
+  docs/problems-2d.md): the mode-1 amplitude of the top row over the linear theory's every
+  T/8 to ``WAVE_PERIODS`` periods, and what the mode leaves of the top row (in spacings), with
+  the ``default`` settings and ``inviscid`` (efg only in quick mode, every scheme in full).
 
 Settings: ``default`` (the library defaults, docs/defaults.md: the SPH family with the Morris &
 Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the former ``flow``
@@ -27,10 +32,13 @@ status "unsupported: <its message>"; one that breaks down while running as "fail
 
 Tables: ``air_water.md`` (one scheme per row: v_rms/c_s at t = 1 at every ratio, ``default``
 settings, with the status), ``air_water_all.md`` (every case: per-layer v_rms/c_s, max over t,
-interface displacement, interface pressure error), ``free_surface.md``, ``cost.md``.
+interface displacement, interface pressure error), ``free_surface.md``, ``standing_wave.md``
+(amplitude / theory at T/4, T/2, 3T/4, T, the rms deviation from the theory over the samples,
+the largest rest of the top row), ``cost.md``.
 Figures: ``air_water_vrms.png`` (v_rms/c_s(t) per ratio and settings), ``air_water_maps.png``
 (particles near the interface at t = 1, ratio 10, coloured by |v|/c_s), ``free_surface.png``
-(max |v|/c0 (t) and the top rows at t = 1). Headline ``air_water_vrms`` = v_rms/c_s at t = 1,
+(max |v|/c0 (t) and the top rows at t = 1), ``standing_wave.png`` (the amplitude against
+t / T beside the theory, and the rest of the top row). Headline ``air_water_vrms`` = v_rms/c_s at t = 1,
 ratio 10, ``default`` settings (lower is better).
 """
 from __future__ import annotations
@@ -42,9 +50,9 @@ import numpy as np
 from meshless.study import load_helper
 
 DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gravity: spurious "
-               "v_rms/c_s of every scheme")
+               "v_rms/c_s of every scheme; a standing wave on the free surface")
 #: 2: efg runs the free surface (its cells cut by vacuum generators; it refused it in 1);
-#: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed)
+#: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed), the standing wave
 VERSION = 3
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("air_water_vrms",)
@@ -59,6 +67,10 @@ RATIOS_QUICK, RATIOS_FULL = (10.0, 100.0), (1.0, 10.0, 100.0, 1000.0)
 EXTRA_QUICK, EXTRA_FULL = (10.0,), (10.0, 100.0)
 EOS_QUICK, EOS_FULL = ("stiffened",), ("stiffened", "tait")
 T_END, DT_SAMPLE = 1.0, 0.05
+#: the standing wave: amplitude in spacings, periods run, samples per period; the settings run
+#: (quick: ``inviscid`` for these schemes only)
+WAVE_AMPLITUDE, WAVE_PERIODS, WAVE_SAMPLES = 0.3, 1.0, 8
+WAVE_INVISCID_QUICK = ("efg",)
 HEADLINE_RATIO = 10.0
 #: relative cost per particle-step (scheduling only)
 _COST = {"ydisph": 4.0, "efg": 2.5, "mfm": 1.5}
@@ -82,6 +94,12 @@ def cases(quick: bool) -> list[dict]:
         for s in SCHEMES:
             out.append({"test": "free_surface", "scheme": s, "n": n, "eos": eos,
                         "t_end": T_END, "settings": settings})
+    for settings in (SETTINGS_MAIN, "inviscid"):
+        for s in SCHEMES:
+            if quick and settings != SETTINGS_MAIN and s not in WAVE_INVISCID_QUICK:
+                continue
+            out.append({"test": "standing_wave", "scheme": s, "n": N_QUICK,
+                        "wave": WAVE_AMPLITUDE, "periods": WAVE_PERIODS, "settings": settings})
     return out
 
 
@@ -89,7 +107,7 @@ def cost(params):
     """Relative cost: particles x steps (~ sound speed) x the scheme's cost per particle-step."""
     f = _COST.get(params["scheme"], 1.0)
     c = np.sqrt(params.get("ratio", 30.0))
-    return params["n"] ** 3 * params["t_end"] * c * f
+    return params["n"] ** 3 * params.get("t_end", 1.77 * params.get("periods", 1.0)) * c * f
 
 
 def _speed_map(prob, state, c):
@@ -170,13 +188,36 @@ def run_free_surface(params):
     return out
 
 
+def run_standing_wave(params):
+    """The wave's amplitude / theory and the rest of the top row every T / WAVE_SAMPLES."""
+    from meshless import problems
+    prob = problems.get("free_surface", dim=2, n=params["n"], wave=params["wave"])
+    T = prob.params["wave_period"]
+    times = [T * k / WAVE_SAMPLES for k in range(int(round(params["periods"] * WAVE_SAMPLES)) + 1)]
+
+    def measure(state, t):
+        return prob.metrics["wave"](prob, state, t)
+
+    opts = _flows.run_options(params["scheme"], params["settings"])
+    r = _flows.run_series(prob, params["scheme"], times, measure, **opts)
+    return {"t": r["t"], "t_over_T": [t / T for t in r["t"]],
+            **{k: [m.get(k) for m in r["metrics"]]
+               for k in ("wave_amplitude", "wave_exact", "wave_noise_dx")},
+            "period": T, "status": r["status"], "error": r["error"], "t_fail": r["t_fail"],
+            "particle": r["particle"], "quantity": r["quantity"], "steps": r["steps"],
+            "cpu_s": r["cpu_s"], "n_particles": prob.n_particles, "options": opts}
+
+
 def run_case(params: dict) -> dict:
-    """Dispatch on ``params["test"]``: ``air_water`` or ``free_surface``."""
+    """Dispatch on ``params["test"]``: ``air_water``, ``free_surface`` or ``standing_wave``."""
     if params["test"] == "air_water":
         return run_air_water(params)
     if params["test"] == "free_surface":
         return run_free_surface(params)
-    raise ValueError(f"unknown test {params['test']!r}: 'air_water' or 'free_surface'")
+    if params["test"] == "standing_wave":
+        return run_standing_wave(params)
+    raise ValueError(f"unknown test {params['test']!r}: 'air_water', 'free_surface' or "
+                     "'standing_wave'")
 
 
 # ------------------------------------------------------------------ tables
@@ -239,6 +280,36 @@ def free_surface_rows(results):
             for p, r in results]
 
 
+def _wave_at(r, frac):
+    """The amplitude / theory at t = frac T (None if the run did not get there)."""
+    for q, a in zip(r.get("t_over_T") or [], r.get("wave_amplitude") or []):
+        if abs(q - frac) < 1e-9:
+            return a
+    return None
+
+
+def standing_wave_rows(results):
+    rows = []
+    for p, r in results:
+        amp = np.asarray([np.nan if a is None else a for a in r.get("wave_amplitude") or []])
+        ex = np.asarray(r.get("wave_exact") or [], float)
+        later = np.asarray(r.get("t_over_T") or [], float) > 0
+        dev = float(np.sqrt(np.nanmean((amp - ex)[later] ** 2))) if later.any() else None
+        noise = [v for q, v in zip(r.get("t_over_T") or [], r.get("wave_noise_dx") or [])
+                 if v is not None and q > 0]
+        rows.append({"scheme": p["scheme"], "settings": p["settings"], "n": p["n"],
+                     **{f"amplitude {lab}": _wave_at(r, f)
+                        for lab, f in (("T/4", 0.25), ("T/2", 0.5), ("3T/4", 0.75), ("T", 1.0))},
+                     "rms deviation": dev if r["status"] == "ok" else None,
+                     "max rest of top row dx": max(noise) if noise else None,
+                     "status": _flows.status_text(r)})
+    return rows
+
+
+WAVE_COLS = ["scheme", "settings", "n", "amplitude T/4", "amplitude T/2", "amplitude 3T/4",
+             "amplitude T", "rms deviation", "max rest of top row dx", "status"]
+
+
 def headline(air):
     """``air_water_vrms``: v_rms/c_s at t_end, ratio HEADLINE_RATIO, default settings."""
     vals = {p["scheme"]: final(r, "mach_rms") for p, r in air
@@ -255,6 +326,7 @@ def report(results, out, quick):
     out.mkdir(parents=True, exist_ok=True)
     air = [(p, r) for p, r in results if p["test"] == "air_water"]
     fs = [(p, r) for p, r in results if p["test"] == "free_surface"]
+    wave = [(p, r) for p, r in results if p["test"] == "standing_wave"]
     rows, cols = air_water_rows(air)
     write_table(rows, out / "air_water", cols)
     write_table(air_water_all_rows(air), out / "air_water_all",
@@ -264,8 +336,10 @@ def report(results, out, quick):
     write_table(free_surface_rows(fs), out / "free_surface",
                 ["scheme", "settings", "eos", "n", "mach_max", "mach_rms", "max_t mach_max",
                  "surface_disp_dx", "surface_mean_dx", "l1_p_surface", "status"])
+    write_table(standing_wave_rows(wave), out / "standing_wave", WAVE_COLS)
     write_table([{"test": p["test"], "scheme": p["scheme"], "settings": p["settings"],
-                  "case": (f"ratio {p['ratio']:g}" if p["test"] == "air_water" else p["eos"]),
+                  "case": (f"ratio {p['ratio']:g}" if p["test"] == "air_water" else
+                           p.get("eos", f"wave {p.get('wave', 0):g}")),
                   "n_particles": r["n_particles"], "steps": r["steps"], "cpu_s": r["cpu_s"],
                   "us_per_particle_step": (1e6 * r["cpu_s"] / (r["n_particles"] * r["steps"])
                                            if r["steps"] else None)} for p, r in results],
@@ -275,6 +349,7 @@ def report(results, out, quick):
     _figure_vrms(air, out)
     _figure_maps(air, out)
     _figure_free_surface(fs, out)
+    _figure_standing_wave(wave, out)
 
 
 # ------------------------------------------------------------------ figures
@@ -387,6 +462,49 @@ def _figure_free_surface(fs, out):
     plt.close(fig)
 
 
+def _figure_standing_wave(wave, out):
+    import matplotlib.pyplot as plt
+    if not wave:
+        return
+    groups = [g for g in (SETTINGS_MAIN, "inviscid") if any(p["settings"] == g for p, _ in wave)]
+    fig, axes = plt.subplots(2, len(groups), figsize=(5.8 * len(groups), 7.0), squeeze=False)
+    for j, settings in enumerate(groups):
+        ax, ax2 = axes[0, j], axes[1, j]
+        q = np.linspace(0.0, max(WAVE_PERIODS, 1e-9), 200)
+        ax.plot(q, np.sin(2 * np.pi * q), "k--", lw=1.0, label="linear theory")
+        for p, r in wave:
+            if p["settings"] != settings or len(r["t"]) < 2:
+                continue
+            when = "" if r["t_fail"] is None else f" at {r['t_fail'] / r['period']:.2f} T"
+            lab = p["scheme"] + ("" if r["status"] == "ok" else f" ({r['status']}{when})")
+            tq = np.asarray(r["t_over_T"], float)
+            amp = np.asarray([np.nan if a is None else a for a in r["wave_amplitude"]], float)
+            big = np.nanmax(np.abs(amp)) if np.isfinite(amp).any() else 0.0
+            ln, = ax.plot(tq, amp, ".-", lw=1.1, ms=4,
+                          label=lab + (f" (off scale: max |a| = {big:.2g})" if big > 1.5 else ""))
+            nz = np.asarray([np.nan if a is None else a for a in r["wave_noise_dx"]], float)
+            ax2.semilogy(tq[tq > 0], np.maximum(nz[tq > 0], 1e-6), ".-", lw=1.1, ms=4,
+                         color=ln.get_color(), label=lab)
+        missing = [p["scheme"] for p, r in wave if p["settings"] == settings and len(r["t"]) < 2]
+        ax.set_xlabel("t / T")
+        ax.set_ylabel("top-row mode amplitude / linear amplitude")
+        ax.set_ylim(-1.5, 1.5)
+        ax.set_title(f"standing wave, n = {N_QUICK}, {settings} settings"
+                     + (f"\n(not shown: {', '.join(missing)}: failed or unsupported, see the table)"
+                        if missing else ""), fontsize=9)
+        ax.set_xlim(0, WAVE_PERIODS)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+        ax2.set_xlabel("t / T")
+        ax2.set_ylabel("rest of the top row (spacings)")
+        ax2.set_xlim(0, WAVE_PERIODS)
+        ax2.grid(alpha=0.3, which="both")
+        ax2.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out / "standing_wave.png", dpi=100)
+    plt.close(fig)
+
+
 def report_section(out) -> str:
     """This study's section of ``meshless report`` (the study protocol's hook)."""
     from meshless.study import report_section as section
@@ -400,4 +518,7 @@ def report_section(out) -> str:
         ("table", "air_water_all", "Every case: per-layer v_rms/c_s, max over t, settings."),
         ("table", "free_surface", "The free surface: velocities and surface displacement."),
         ("figure", "free_surface.png", None),
+        ("table", "standing_wave", "A standing wave on the free surface: the mode amplitude "
+                                   "over the linear theory's."),
+        ("figure", "standing_wave.png", None),
         ("table", "cost", None)])

@@ -246,8 +246,9 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
     monkeypatch.setattr(mod, "EXTRA_QUICK", ())
     monkeypatch.setattr(mod, "T_END", 0.1)
     monkeypatch.setattr(mod, "SCHEMES", ("disph", "mfm", "efg"))
+    monkeypatch.setattr(mod, "WAVE_PERIODS", 0.125)
     run = study.run_study(mod, quick=True, workers=1, out=tmp_path, progress=False)
-    assert run.ok and run.computed == 6
+    assert run.ok and run.computed == 10
     out = tmp_path / "hydrostatic"
     a = (out / "air_water.md").read_text().splitlines()
     assert a[0] == "| scheme | settings | v_rms/c_s ratio 10 | status |"
@@ -261,6 +262,18 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
     cols = [c.strip() for c in f[0].strip("|").split("|")]
     row = [c.strip() for c in f[4].strip("|").split("|")]
     assert float(row[cols.index("surface_disp_dx")]) < 1e-3
+    # the standing wave: every scheme with the defaults, efg also inviscid (quick mode), one
+    # sample at T/8 here; efg's amplitude there 0.715 of the theory's 0.707 (inviscid)
+    w = (out / "standing_wave.md").read_text().splitlines()
+    assert w[0] == ("| scheme | settings | n | amplitude T/4 | amplitude T/2 | amplitude 3T/4 | "
+                    "amplitude T | rms deviation | max rest of top row dx | status |")
+    assert [ln.split(" | ")[0][2:] + "/" + ln.split(" | ")[1] for ln in w[2:]] == \
+        ["disph/default", "mfm/default", "efg/default", "efg/inviscid"]
+    assert "supports the ideal gas only" in w[3]
+    cols = [c.strip() for c in w[0].strip("|").split("|")]
+    row = [c.strip() for c in w[5].strip("|").split("|")]
+    assert row[-1] == "ok" and float(row[cols.index("rms deviation")]) < 0.05
+    assert (out / "standing_wave.png").stat().st_size > 10000
     head = json.loads((out / "headline.json").read_text())
     assert set(head) == {"air_water_vrms"}
     e = head["air_water_vrms"]
