@@ -40,9 +40,10 @@ def slab(nx=12, ny=8, amp=0.2, seed=4):
 
 
 def closure(fc, n):
-    out = np.zeros((n, 2))
+    dim = fc.normal.shape[1]
+    out = np.zeros((n, dim))
     sf = fc.surface
-    for a in range(2):
+    for a in range(dim):
         out[:, a] = (np.bincount(fc.owner, fc.area * fc.normal[:, a], minlength=n)
                      - np.bincount(fc.neigh, fc.area * fc.normal[:, a], minlength=n)
                      + np.bincount(sf.owner, sf.area * sf.normal[:, a], minlength=n))
@@ -167,11 +168,98 @@ def test_a_free_end_is_refused_where_it_is_not_built():
     prob = problems.get("free_surface", dim=2, n=16)
     with pytest.raises(ValueError, match=r"upper end of axis 1 is not a wall .*free_surface=False"):
         hydro.run(prob, scheme="efg", free_surface=False, progress=False, max_steps=1)
-    with pytest.raises(ValueError, match="free surfaces are built in 1D and 2D only"):
-        hydro.run(problems.get("free_surface", dim=3, n=8), scheme="efg", progress=False,
-                  max_steps=1)
+    with pytest.raises(ValueError, match=r"upper end of axis 2 is not a wall .*free_surface=False"):
+        hydro.run(problems.get("free_surface", dim=3, n=16), scheme="efg", free_surface=False,
+                  progress=False, max_steps=1)
     with pytest.raises(ValueError, match="free_surface='yes'"):
         hydro.run(prob, scheme="efg", free_surface="yes", progress=False, max_steps=1)
+
+
+# ---------------------------------------------------------------------------- 3D
+def slab_3d(nx=6, nz=3, amp=0.2, seed=4):
+    """A 3D fluid slab z in [0.25, 0.25 + nz/nx) of a periodic unit box, vacuum above and below."""
+    dx = 1.0 / nx
+    strip = Box([0.0, 0.0, 0.0], [1.0, 1.0, nz * dx], periodic=True)
+    x = lattice((nx, nx, nz), strip)
+    if amp:
+        x = perturbed(x, amp, strip, seed=seed)
+    return x + np.array([0.0, 0.0, 0.25]), Box([0.0] * 3, [1.0] * 3, periodic=True), dx
+
+
+def test_3d_slab_cells_and_operator_identities():
+    # 3D free surfaces: the cells cut by vacuum generators in 26 directions (cells.py); the
+    # lattice slab's two surfaces (area 1 each) half a spacing beyond its outer layers, every
+    # cell dx^3; on a jittered slab the cut cells close, sum_I b_IK = 0 and the patch test holds
+    x, box, dx = slab_3d(amp=0.0)
+    n = x.shape[0]
+    fc = efg_cells.cells(x, box, free_surface=True)
+    sf = fc.surface
+    top = x[:, 2].max()
+    zs = sf.qp[:, 2]
+    half = np.abs(np.minimum(np.abs(zs - (top + dx / 2)), np.abs(zs - 0.25))).max()
+    print(f"3D lattice slab: {sf.n_faces} surface faces, area {sf.area.sum():.15f}, volumes "
+          f"{fc.volume.min() / dx**3:.15f}..{fc.volume.max() / dx**3:.15f} dx^3, surface at "
+          f"+-{half:.1e} of half a spacing")
+    assert sf.n_faces == 2 * 36 and abs(sf.area.sum() - 2.0) < 1e-13
+    assert np.abs(fc.volume / dx ** 3 - 1.0).max() < 1e-12
+    assert np.abs(closure(fc, n)).max() < 1e-15 and half < 1e-13
+    x, box, dx = slab_3d()
+    V = efg_cells.cells(x, box, free_surface=True).volume
+    ops = Operators(x, 2.0 * V ** (1 / 3), box, np.full(n, 1.0 / n), 1, "cubic", "lu", 1e-10, 100,
+                    grow=True, surface=True)
+    fc = ops.faces
+    outer = np.zeros(n, bool)
+    outer[fc.surface.owner] = True
+    B = ops.B
+    clo = np.abs(closure(fc, n)).max()
+    rows = max(np.abs(B[a] @ np.ones(n)).max() for a in range(3))
+    A = np.array([[0.3, -0.7, 0.2], [0.5, 1.1, -0.4], [-0.6, 0.1, 0.8]])
+    c = x @ A.T + np.array([0.2, -0.4, 0.1])
+    D = sum(B[a] @ c[:, a] for a in range(3))
+    mid = np.all((x[:, :2] > 0.3) & (x[:, :2] < 0.7), axis=1)
+    patch = np.abs(D / ops.vol - np.trace(A))[mid].max()
+    print(f"3D jittered slab: {fc.surface.n_faces} surface faces on {outer.sum()} cells, closure "
+          f"{clo:.1e}, rows {rows:.1e}, patch {patch:.1e} on {(mid & outer).sum()} surface cells "
+          f"and {(mid & ~outer).sum()} others")
+    assert (mid & outer).sum() >= 8
+    assert clo < 1e-15 and rows < 1e-13 and patch < 1e-11
+
+
+def test_3d_free_slab_conserves_momentum_and_the_energy_identity():
+    x, box, dx = slab_3d()
+    n = x.shape[0]
+    V = efg_cells.cells(x, box, free_surface=True).volume
+    m = np.full(n, 1.0 / n)
+    rng = np.random.default_rng(2)
+    prob = SimpleNamespace(box=box, x=x, v=0.3 * rng.standard_normal(x.shape), m=m,
+                           u=(1.0 + 0.3 * rng.random(n)) / ((2.0 / 3.0) * m / V),
+                           gamma=5.0 / 3.0, t_end=1.0, fixed=None, accel=None, rho=m / V,
+                           name="slab3d")
+    sim = Simulation(prob, scheme=EFG(free_surface=True, mass="lu", tol=1e-12))
+    rate, scale = sim.rates_at()
+    P0 = m @ prob.v
+    res = hydro.run(prob, scheme=EFG(free_surface=True, mass="lu", tol=1e-12), max_steps=3,
+                    progress=False)
+    drift = np.abs(res.log["momentum"][-1] - P0).max() / np.abs(m[:, None] * prob.v).sum()
+    print(f"3D free slab: energy rate {rate:.1e} of {scale:.1e}, momentum drift over 3 steps "
+          f"{drift:.1e}")
+    assert abs(rate) < 1e-13 * scale and drift < 1e-14
+
+
+@pytest.mark.full
+def test_3d_free_surface_column_stays_at_rest():
+    # the stiffened-gas column in 3D (n = 16: 8 x 8 columns, 16 layers, ghost rows at the
+    # floor), its cells cut at the surface; no subzonal pressures in 3D. Measured at t = 0.5:
+    # top layer 2.75e-5 spacings, pressure error of the top rows 2.4e-3 rho g D, max |v|/c0
+    # 2.2e-6 (96 s); the 2D tests above hold the control (the same run uncut breaks down)
+    prob = problems.get("free_surface", dim=3, n=16)
+    res = hydro.run(prob, scheme="efg", t_end=0.5, progress=False)
+    m = prob.metrics["surface"](prob, res.state, 0.5)
+    print(f"3D free surface efg n=16 t=0.5: top layer mean {m['surface_mean'] / prob.params['dx']:.2e}"
+          f" dx, max {m['surface_displacement_dx']:.2e} dx, pressure error {m['l1_p_surface']:.2e}, "
+          f"max |v|/c0 {m['mach_max']:.2e}")
+    assert abs(m["surface_mean"]) / prob.params["dx"] < 0.05 and m["surface_displacement_dx"] < 0.05
+    assert m["l1_p_surface"] <= 0.05 and m["mach_max"] < 1e-3
 
 
 # ---------------------------------------------------------------------------- 1D

@@ -44,6 +44,10 @@ __all__ = ["Faces", "SurfaceFaces", "cells", "face_operator", "vacuum_generators
 #: sec. 7.1)
 VACUUM_DIRECTIONS = 8
 VACUUM_CLEAR = 0.9
+#: 3D: 26 directions (to the neighbours of a cube) and a wider clearance, since the voids of a
+#: 3D lattice are larger (its cube centres lie 0.87 spacings from the nearest particles; a
+#: candidate along a body diagonal inside the fluid lies 0.73 spacings from one)
+VACUUM_CLEAR_3D = 0.98
 #: ... and a cell still reaching farther than ``VACUUM_OPEN`` l_K from its generator (a vertex at
 #: the centre of an empty circle that large) gets one more, toward its farthest vertex (at most
 #: ``VACUUM_ROUNDS`` rounds); a cell reaching beyond ``VACUUM_FAR`` l_K after them is refused
@@ -86,7 +90,7 @@ class Faces:
         2D only: ``frel[f, s, j]`` = vertex j of face f minus the generator of side s (0: owner,
         1: neighbour), in the frame where the face was built (no wrapping).
     surface : SurfaceFaces or None
-        2D with a free surface (``cells(..., free_surface=...)``): the faces between cells and
+        2D/3D with a free surface (``cells(..., free_surface=...)``): the faces between cells and
         vacuum generators, which ``owner``/``neigh`` do not list; None otherwise.
     """
 
@@ -103,6 +107,8 @@ class Faces:
     fvert: np.ndarray | None = None
     frel: np.ndarray | None = None
     surface: "SurfaceFaces | None" = None
+    #: 3D with a free surface: per cell, the distance to its farthest vertex and its direction
+    farthest: tuple | None = None
 
     @property
     def n_faces(self) -> int:
@@ -111,14 +117,15 @@ class Faces:
 
 @dataclass
 class SurfaceFaces:
-    """The free-surface faces of a cell partition (2D): faces between a particle's cell and a
+    """The free-surface faces of a cell partition (2D, 3D): faces between a particle's cell and a
     vacuum generator (a point that is not a particle: the cell is cut there, and the region
     beyond is vacuum, p = 0). Each belongs to one cell only.
 
     Attributes as :class:`Faces` (``owner`` the cell, ``normal`` outward, ``sep`` twice the
     distance of the face from the generator, ``qp``/``qface``/``qn`` its quadrature), plus
     ``fvert`` (ns, 2) (rows of the parent's ``vpts``), ``frel`` (ns, 2, dim) (the two vertices
-    relative to the owner) and ``generators`` (nv, dim), the vacuum generators.
+    relative to the owner; both empty in 3D, which has no subcells) and ``generators`` (nv,
+    dim), the vacuum generators.
     """
 
     owner: np.ndarray
@@ -374,18 +381,27 @@ def _edges(v0, v1, dvec):
     return area, qp, qface, qn
 
 
+def _directions(dim):
+    """The directions of the vacuum generators: ``VACUUM_DIRECTIONS`` angles in 2D, the 26
+    directions to the neighbours of a cube in 3D."""
+    if dim == 2:
+        ang = 2.0 * np.pi * np.arange(VACUUM_DIRECTIONS) / VACUUM_DIRECTIONS
+        return np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    e = np.array([s for s in itertools.product((-1.0, 0.0, 1.0), repeat=3) if any(s)])
+    return e / np.linalg.norm(e, axis=1)[:, None]
+
+
 def vacuum_generators(x, box, l):
-    """The vacuum generators of a free surface (2D; docs/methods/efg-hydro.md sec. 7.1): for
-    each particle K and each of ``VACUUM_DIRECTIONS`` directions e, the point x_K + l_K e where
+    """The vacuum generators of a free surface (2D, 3D; docs/methods/efg-hydro.md sec. 7.1): for
+    each particle K and each direction e (``VACUUM_DIRECTIONS`` in 2D, 26 in 3D), the point x_K + l_K e where
     no particle lies closer than ``VACUUM_CLEAR`` l_K (K itself is at l_K). The bisector of
     K and its generator cuts K's cell half a spacing beyond it. Duplicates (closer than l/2 to an
-    earlier one) are dropped. Returns (nv, 2), wrapped into the box."""
+    earlier one) are dropped. Returns (nv, dim), wrapped into the box."""
     n, dim = x.shape
-    ang = 2.0 * np.pi * np.arange(VACUUM_DIRECTIONS) / VACUUM_DIRECTIONS
-    e = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    e = _directions(dim)
     cand = (x[:, None, :] + l[:, None, None] * e[None]).reshape(-1, dim)
-    lc = np.repeat(l, VACUUM_DIRECTIONS)
-    return _clear(x, box, cand, lc, VACUUM_CLEAR)
+    lc = np.repeat(l, e.shape[0])
+    return _clear(x, box, cand, lc, VACUUM_CLEAR if dim == 2 else VACUUM_CLEAR_3D)
 
 
 def _clear(x, box, cand, lc, clear, existing=None):
@@ -416,17 +432,22 @@ def _clear(x, box, cand, lc, clear, existing=None):
     return pts[~drop] + box.lo
 
 
-def _free_cells_2d(x, box, l):
-    """Cells cut by a free surface (2D): the Voronoi cells of the particles and their vacuum
+def _free_cells(x, box, l):
+    """Cells cut by a free surface (2D, 3D): the Voronoi cells of the particles and their vacuum
     generators (:func:`vacuum_generators`). A cell with a vertex farther than ``VACUUM_OPEN``
     l_K from its particle (the centre of an empty circle that large: vacuum) gets a generator
     toward that vertex, for up to ``VACUUM_ROUNDS`` rounds; a cell still reaching beyond
     ``VACUUM_FAR`` l_K is refused."""
-    l = nearest_distance(x, box) if l is None else np.asarray(l, float)
+    dim = x.shape[1]
+    l = nearest_distance(x, box, 1 if dim == 2 else 2 * dim) if l is None else np.asarray(l, float)
     vac = vacuum_generators(x, box, l)
     for _ in range(VACUUM_ROUNDS + 1):
-        fc = _cells_2d(x, box, vac)
-        far, fdir = _farthest_vertex(fc, x.shape[0])
+        if x.shape[1] == 2:
+            fc = _cells_2d(x, box, vac)
+            far, fdir = _farthest_vertex(fc, x.shape[0])
+        else:
+            fc = _cells_3d(x, box, vac)
+            far, fdir = fc.farthest
         open_ = np.flatnonzero(far > VACUUM_OPEN * l)
         if open_.size == 0:
             return fc
@@ -445,13 +466,17 @@ def _free_cells_2d(x, box, l):
                      "cfl, or use a scheme without cells")
 
 
-def nearest_distance(x, box):
-    """Distance from each particle to its nearest neighbour (minimum image): the spacing l_K
-    of the vacuum generators by default."""
+def nearest_distance(x, box, k=1):
+    """Median distance from each particle to its ``k`` nearest neighbours (minimum image): the
+    spacing l_K of the vacuum generators by default (k = 1 in 2D, the nearest distance; 6 in
+    3D, where the nearest distance of a jittered lattice is too short a spacing and the
+    generators then fall into the voids inside the fluid; the median is the lattice spacing at
+    a lattice's faces and edges too)."""
     from scipy.spatial import cKDTree
     size = box.length
     tree = cKDTree(np.clip(box.wrap(x) - box.lo, 0.0, np.nextafter(size, 0)), boxsize=size)
-    return tree.query(tree.data, k=2)[0][:, 1]
+    d = tree.query(tree.data, k=k + 1)[0][:, 1:]
+    return d[:, 0] if k == 1 else np.median(d, axis=1)
 
 
 def _farthest_vertex(fc, n):
@@ -473,17 +498,48 @@ def _farthest_vertex(fc, n):
     return far, fdir
 
 
-def _cells_3d(x, box):
-    """Periodic Voronoi cells in 3D (scipy.spatial.Voronoi on the points and their images)."""
+def _polygon_faces(vor, ridges, dvecs):
+    """Area, quadrature points, their faces and weighted normals (oriented along dvec) of the 3D
+    Voronoi ridges ``ridges``: a fan of triangles from the centroid, each with the edge-midpoint
+    rule (exact for quadratics)."""
+    area = np.zeros(len(ridges))
+    qps, qfs, qns = [], [], []
+    for f, (k, dvec) in enumerate(zip(ridges, dvecs)):
+        poly = _order_polygon(vor.vertices[vor.ridge_vertices[k]], dvec / np.linalg.norm(dvec))
+        c = poly.mean(axis=0)
+        a, b = poly, np.roll(poly, -1, axis=0)
+        tri_an = 0.5 * np.cross(a - c, b - c)                 # area vectors of the fan triangles
+        tri_an *= np.where(tri_an @ dvec < 0.0, -1.0, 1.0)[:, None]
+        area[f] = np.linalg.norm(tri_an.sum(axis=0))
+        qps.append(np.concatenate([0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)]))
+        qns.append(np.concatenate([tri_an, tri_an, tri_an]) / 3.0)
+        qfs.append(np.full(3 * poly.shape[0], f))
+    qp = np.concatenate(qps) if qps else np.zeros((0, 3))
+    qn = np.concatenate(qns) if qns else np.zeros((0, 3))
+    qface = np.concatenate(qfs) if qfs else np.zeros(0, np.int64)
+    return area, qp, qface, qn
+
+
+def _cells_3d(x, box, vac=None):
+    """Periodic Voronoi cells in 3D (scipy.spatial.Voronoi on the points and their images).
+    ``vac`` (nv, 3): vacuum generators, as in :func:`_cells_2d`: the ridges between a particle
+    and one of them are the free-surface faces, and ``Faces.farthest`` gives per cell the
+    largest distance from its particle to a vertex and its direction."""
     from scipy.spatial import Voronoi
 
     n = x.shape[0]
     xw = box.wrap(x)
+    vw = None if vac is None or len(vac) == 0 else box.wrap(np.asarray(vac, float))
     margin = 4.0 * (box.volume / n) ** (1.0 / 3.0)
     half = 0.5 * float(box.length.min())
     while True:
         margin = min(margin, half)
         P, orig = _images(xw, box, margin)
+        nn = P.shape[0]                       # P[:nn]: particles and images; P[nn:]: vacuum
+        if vw is not None:
+            Pv, _ = _images(vw, box, margin)
+            P = np.concatenate([P, Pv])
+            orig = np.concatenate([orig, np.full(Pv.shape[0], -1)])
         try:
             vor = Voronoi(P)
         except Exception as exc:
@@ -494,7 +550,7 @@ def _cells_3d(x, box):
         lists = [vor.ridge_vertices[k] for k in touching]
         lens = np.fromiter((len(r) for r in lists), dtype=np.int64, count=len(lists))
         tv = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.int64, count=int(lens.sum()))
-        gen = np.repeat(rp[touching, 0], lens)
+        gen = np.repeat(np.where(rp[touching, 0] < n, rp[touching, 0], rp[touching, 1]), lens)
         if np.all(tv >= 0):
             Vv = vor.vertices[tv]
             if _inside(Vv, np.linalg.norm(Vv - P[gen], axis=1), box, margin):
@@ -503,25 +559,44 @@ def _cells_3d(x, box):
             raise ValueError("efg Voronoi cells: the periodic images do not close every cell "
                              "even with a margin of half the box; too few particles")
         margin *= 2.0
-    keep, pa, pb = _keep_rule(rp[:, 0], rp[:, 1], n, orig)
-    area = np.zeros(keep.size)
-    qps, qfs, qns = [], [], []
-    for f, k in enumerate(keep):
-        dvec = P[pb[f]] - P[pa[f]]
-        poly = _order_polygon(vor.vertices[vor.ridge_vertices[k]], dvec / np.linalg.norm(dvec))
-        c = poly.mean(axis=0)
-        a, b = poly, np.roll(poly, -1, axis=0)
-        tri_an = 0.5 * np.cross(a - c, b - c)                 # area vectors of the fan triangles
-        tri_an *= np.where(tri_an @ dvec < 0.0, -1.0, 1.0)[:, None]
-        area[f] = np.linalg.norm(tri_an.sum(axis=0))
-        # edge-midpoint rule, exact for quadratics on each triangle (c, a, b)
-        qps.append(np.concatenate([0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)]))
-        qns.append(np.concatenate([tri_an, tri_an, tri_an]) / 3.0)
-        qfs.append(np.full(3 * poly.shape[0], f))
-    qp = np.concatenate(qps) if qps else np.zeros((0, 3))
-    qn = np.concatenate(qns) if qns else np.zeros((0, 3))
-    qface = np.concatenate(qfs) if qfs else np.zeros(0, np.int64)
-    return _finish(x, box, P, orig, pa, pb, area, qp, qface, qn)
+    ea, eb = rp[:, 0], rp[:, 1]
+    if vw is not None:
+        va, vb = ea >= nn, eb >= nn
+        sf = (va & (eb < n)) | (vb & (ea < n))
+        sridge = np.flatnonzero(sf)
+        so = np.where(va[sf], eb[sf], ea[sf])
+        sg = np.where(va[sf], ea[sf], eb[sf])
+        inner = np.flatnonzero(~va & ~vb)
+    else:
+        inner = np.arange(rp.shape[0])
+    keep, pa, pb = _keep_rule(ea[inner], eb[inner], n, orig)
+    area, qp, qface, qn = _polygon_faces(vor, inner[keep], P[pb] - P[pa])
+    fc = _finish(x, box, P, orig, pa, pb, area, qp, qface, qn)
+    if vw is not None:
+        dvec = P[sg] - P[so]
+        sep = np.linalg.norm(dvec, axis=1)
+        sarea, sqp, sqface, sqn = _polygon_faces(vor, sridge, dvec)
+        owner = orig[so].astype(np.int64)
+        np.add.at(fc.volume, owner, sarea * sep / 6.0)
+        ns = owner.size
+        fc.surface = SurfaceFaces(owner=owner, area=sarea, normal=dvec / sep[:, None], sep=sep,
+                                  qp=box.wrap(sqp), qface=sqface.astype(np.int64), qn=sqn,
+                                  fvert=np.zeros((ns, 0), np.int64), frel=np.zeros((ns, 0, 3)),
+                                  generators=vw)
+        # per cell: the farthest vertex (the rounds of :func:`_free_cells`), from both sides
+        side = [np.repeat(rp[touching, j], lens) for j in (0, 1)]
+        own = [sd < n for sd in side]
+        rel = np.concatenate([Vv[o] - P[sd[o]] for sd, o in zip(side, own)])
+        cell = np.concatenate([sd[o] for sd, o in zip(side, own)])
+        dist = np.linalg.norm(rel, axis=1)
+        order = np.lexsort((dist, cell))
+        last = np.r_[cell[order][1:] != cell[order][:-1], True]
+        far, fdir = np.zeros(n), np.zeros((n, 3))
+        k = order[last]
+        far[cell[k]] = dist[k]
+        fdir[cell[k]] = rel[k] / np.maximum(dist[k], 1e-300)[:, None]
+        fc.farthest = (far, fdir)
+    return fc
 
 
 def cells(x, box, free_surface=None) -> Faces:
@@ -558,9 +633,7 @@ def cells(x, box, free_surface=None) -> Faces:
     if free_surface is not None and free_surface is not False:
         if dim == 1:
             return _cells_1d(x, box, free=True)
-        if dim != 2:
-            raise ValueError(f"efg free surfaces are built in 1D and 2D only (got {dim}D)")
-        return _free_cells_2d(x, box, None if free_surface is True else free_surface)
+        return _free_cells(x, box, None if free_surface is True else free_surface)
     if dim == 1:
         return _cells_1d(x, box)
     if dim == 2:

@@ -323,7 +323,7 @@ class EFG(Scheme):
         into the vacuum and their volume rates are extrapolated there (measured on the disc
         at n = 32: a negative volume in the first step; docs/methods/efg-hydro.md).
     free_surface : None, True or False
-        1D and 2D: cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
+        Cut the cells at a free surface (vacuum beyond the last particles, p = 0) with
         vacuum generators (:func:`meshless.hydro.efg.cells.vacuum_generators`,
         docs/methods/efg-hydro.md sec. 7.1). None (default): on where a non-periodic axis ends
         in fluid rather than in a ghost wall, or where the initial particles leave a periodic
@@ -403,9 +403,6 @@ class EFG(Scheme):
         if fs not in (None, True, False):
             raise ValueError(f"efg free_surface={fs!r} must be None (a free surface where a "
                              "non-periodic axis ends in fluid), True or False")
-        if fs and dim == 3:
-            raise ValueError(f"efg free_surface={fs!r}: free surfaces are built in 1D and 2D "
-                             f"only (got {dim}D)")
         self.free_surface = bool(fs)
         if not np.all(sim.box.periodic):
             # walls: the ghost rows of fixed particles continue the lattice beyond each wall
@@ -413,7 +410,7 @@ class EFG(Scheme):
             # box made periodic on every axis, so the outermost ghost rows of the two walls face
             # each other across the wrap, as far from the fluid as the ghost rows are thick
             # (docs/methods/efg-hydro.md sec. 7). An end of fluid particles is a free surface
-            # (2D): the cells are cut there by vacuum generators (sec. 7.1)
+            # (1D, 2D, 3D): the cells are cut there by vacuum generators (sec. 7.1)
             x = sim.state.x
             if np.any(x < sim.box.lo) or np.any(x >= sim.box.hi):
                 raise ValueError("efg walls: every particle (ghost rows included) must lie inside "
@@ -423,16 +420,14 @@ class EFG(Scheme):
                                  ("upper", np.argsort(x[:, a])[-max(1, len(x) // 50):])):
                     if self.fixed[sel].all():
                         continue
-                    if dim < 3 and fs is None:
+                    if fs is None:
                         self.free_surface = True
                         continue
                     if fs is False and p["grow"] is True:
                         continue      # uncut cells reaching into the vacuum (the cut's control)
-                    why = ("free_surface=False" if fs is False else
-                           f"free surfaces are built in 1D and 2D only (got {dim}D)")
                     raise ValueError(f"efg: the {end} end of axis {a} is not a wall of fixed "
                                      f"ghost particles (a free surface or an open boundary), and "
-                                     f"{why}; use walls, a periodic axis, or (1D/2D) "
+                                     f"free_surface=False; use walls, a periodic axis, or "
                                      "free_surface=None (docs/methods/efg-hydro.md sec. 7.1)")
             self.box = Box(sim.box.lo, sim.box.hi, periodic=True)
         hg = p["hourglass"]
@@ -507,7 +502,7 @@ class EFG(Scheme):
                     if "MLS order" in str(exc) and not self.free_surface else None
                 if gap is None:
                     raise
-                if self.params["free_surface"] is None and self.dim < 3:
+                if self.params["free_surface"] is None:
                     # the particles leave vacuum inside a periodic box (the Keplerian disc's
                     # corners): its borders are free surfaces
                     self.free_surface = True
@@ -519,7 +514,7 @@ class EFG(Scheme):
                         f"whole periodic box, so a cell face reaches x = {gap[0]} ({gap[1]:.3g} "
                         f"from the nearest particle, {gap[2]:.3g} supports away), where no "
                         f"support covers it and the MLS basis cannot be built. Cut the cells "
-                        f"there with free_surface=None or True (2D), fill the box, or use "
+                        f"there with free_surface=None or True, fill the box, or use "
                         f"another scheme (grow=True dilates the supports there, but the cells "
                         f"still reach into the vacuum). The MLS error: {exc}") from None
             ex["efg_free_surface"] = np.array([self.free_surface], dtype=np.int64)
