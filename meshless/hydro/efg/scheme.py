@@ -124,7 +124,7 @@ class Operators:
         return np.maximum(floor, np.where(self._inc_empty, -np.inf, red))
 
     def __init__(self, x, H, box, m, order, kernel, mass, tol, maxiter, precond=None,
-                 cond=False, subcells=False, grow=False, surface=None):
+                 cond=False, subcells=False, grow=False, surface=None, material=None):
         n = x.shape[0]
         self.x = x
         self.H = H
@@ -145,10 +145,15 @@ class Operators:
         pts = np.concatenate(parts)
         # beside a free surface a face point may lie beyond all but one support (a 1D end
         # after a jitter): its supports are dilated there (grow), the others are unchanged
-        sf = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
-                                 box=box, grow=grow or self.faces.surface is not None)
-        both = sf.phi
-        self.dilation = sf.dilation
+        if material is None:
+            sf = mls.shape_functions(x, pts, H, order=order, kernel=kernel, derivatives=0,
+                                     box=box, grow=grow or self.faces.surface is not None)
+            both = sf.phi
+            self.dilation = sf.dilation
+        else:
+            both, self.dilation = _cut_shape_functions(x, pts, H, box, order, kernel,
+                                                       self.faces, material,
+                                                       subcells and self.faces.vpts is not None)
         self.phi = both[:n]
         psi = both[n:n + nq]
         t2 = time.perf_counter()
@@ -184,6 +189,75 @@ class Operators:
             self.solver.lu_cond()
         tm["precond"] = time.perf_counter() - t3
         self.times = tm
+
+
+def point_weights(faces, material, n, vertices, labels):
+    """(P, n_labels) weights of each material at each evaluation point of :class:`Operators`:
+    equal over the materials of the cells the point touches (a particle: its own; a face
+    quadrature point: its two cells'; a free-surface point: its one cell's; a Voronoi vertex of
+    the subcells: the cells of the faces that end at it). Weighting by the cells' densities
+    instead was tried and broke down on air on water (docs/methods/efg-hydro.md sec. 7.2)."""
+    mat = np.searchsorted(labels, np.asarray(material))
+    sf = faces.surface
+    rho = np.ones(n)
+    pt, cm, w = [np.arange(n)], [mat], [rho]
+    nq = faces.qface.size
+    off = n
+    for cell in (faces.owner, faces.neigh):
+        pt.append(off + np.arange(nq))
+        cm.append(mat[cell[faces.qface]])
+        w.append(rho[cell[faces.qface]])
+    off += nq
+    if sf is not None:
+        pt.append(off + np.arange(sf.qface.size))
+        cm.append(mat[sf.owner[sf.qface]])
+        w.append(rho[sf.owner[sf.qface]])
+        off += sf.qface.size
+    total = off
+    if vertices:
+        total += faces.vpts.shape[0]
+        ends = [(faces.fvert, faces.owner), (faces.fvert, faces.neigh)]
+        if sf is not None:
+            ends.append((sf.fvert, sf.owner))
+        for fv, cell in ends:
+            for j in (0, 1):
+                pt.append(off + fv[:, j])
+                cm.append(mat[cell])
+                w.append(rho[cell])
+    W = np.zeros((total, labels.size))
+    np.add.at(W, (np.concatenate(pt), np.concatenate(cm)), np.concatenate(w))
+    W = (W > 0.0).astype(float)
+    return W / W.sum(axis=1, keepdims=True)
+
+
+def _cut_shape_functions(x, pts, H, box, order, kernel, faces, material, vertices):
+    """Shape functions cut at a contact (the talk's "discontinuous shape functions"; issue 19,
+    Deliver 4): at each evaluation point, the mean over the materials of the cells it touches
+    (:func:`point_weights`) of the MLS functions built from that material's nodes only (docs/methods/efg-hydro.md sec. 7.2). Each material's functions are a
+    partition of unity that reproduces linear fields, so the mean is too (momentum, the patch
+    test); a face keeps one set of functions for its two cells (uniform pressure exerts no
+    force; the energy identity)."""
+    n = x.shape[0]
+    H = np.broadcast_to(np.asarray(H, float), (n,))
+    mat = np.asarray(material)
+    labels = np.unique(mat)
+    W = point_weights(faces, mat, n, vertices, labels)
+    rows, cols, vals = [], [], []
+    dil = np.ones(pts.shape[0])
+    for j, a in enumerate(labels):
+        nodes = np.flatnonzero(mat == a)
+        need = np.flatnonzero(W[:, j] > 0.0)
+        sf = mls.shape_functions(x[nodes], pts[need], H[nodes], order=order, kernel=kernel,
+                                 derivatives=0, box=box, grow=True)
+        c = sf.phi.tocoo()
+        rows.append(need[c.row])
+        cols.append(nodes[c.col])
+        vals.append(c.data * W[need[c.row], j])
+        if sf.dilation is not None:
+            dil[need] = np.maximum(dil[need], np.asarray(sf.dilation, float))
+    phi = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                        shape=(pts.shape[0], n))
+    return phi, dil
 
 
 def _vacuum_point(x, H, box):
@@ -330,6 +404,11 @@ class EFG(Scheme):
         box so empty that the uncut cells cannot be built (the Keplerian disc's corners);
         True forces it on; False refuses a free end, or with ``grow=True`` leaves the cells
         uncut, reaching across the vacuum (the control of the cut).
+    materials : None, "density" or (N,) int
+        Cut the shape functions at a contact (sec. 7.2): each material's MLS functions are
+        built from its own nodes, and a point on the cells of two materials takes their mean.
+        None (default): one material; "density": two, split by the initial density; or one
+        label per particle (kept by a restart).
     """
 
     name = "efg"
@@ -342,7 +421,8 @@ class EFG(Scheme):
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
                 "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
-                "limiter": None, "limit_quadratic": True, "grow": False, "free_surface": None}
+                "limiter": None, "limit_quadratic": True, "grow": False, "free_surface": None,
+                "materials": None}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -495,6 +575,9 @@ class EFG(Scheme):
             else:
                 st.V = efg_cells.cells(st.x, self.box).volume.copy()
             st.H = self._support(st.V)
+            self.material = self._materials(sim)
+            if self.material is not None:
+                ex["efg_material"] = self.material.copy()
             try:
                 ops = self._build(sim, st.x, st.V)
             except ValueError as exc:
@@ -527,6 +610,7 @@ class EFG(Scheme):
             if self.rebuild_every != 0:
                 self._set_reference(sim, st.x, st.V, 0, ops)
         else:
+            self.material = np.array(ex["efg_material"]) if "efg_material" in ex else None
             if "efg_free_surface" in ex:
                 self.free_surface = bool(ex["efg_free_surface"][0])
                 self._surface_hourglass()
@@ -538,6 +622,33 @@ class EFG(Scheme):
                              "written with hourglass=0: restart with hourglass=0")
         if self.mass in efg_mass.ILU_METHODS and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
+
+    material = None
+
+    def _materials(self, sim):
+        """The materials of the contact cut (``materials``): None (one material, no cut),
+        "density" (two, split at the geometric mean of the initial densities' extremes; refused
+        without a contrast of at least 1.5) or one integer label per particle."""
+        spec = self.params["materials"]
+        st = sim.state
+        if spec is None:
+            return None
+        if isinstance(spec, str):
+            if spec != "density":
+                raise ValueError(f"efg materials={spec!r}: use None, 'density' or one integer "
+                                 "label per particle")
+            rho = st.m / st.V
+            lo, hi = float(rho.min()), float(rho.max())
+            if not hi >= 1.5 * lo:
+                raise ValueError(f"efg materials='density': the initial densities span "
+                                 f"{lo:.4g}..{hi:.4g}, no contact to cut (a contrast of at "
+                                 "least 1.5 is needed); pass the labels instead")
+            return (rho > np.sqrt(lo * hi)).astype(np.int64)
+        lab = np.asarray(spec)
+        if lab.shape != (st.n,) or not np.issubdtype(lab.dtype, np.integer):
+            raise ValueError(f"efg materials: one integer label per particle is needed (got "
+                             f"shape {lab.shape}, dtype {lab.dtype}, for {st.n} particles)")
+        return lab.astype(np.int64)
 
     def _surface_hourglass(self):
         """The 2D free-surface defaults of the subzonal reference (SURFACE_HOURGLASS) where
@@ -558,7 +669,7 @@ class EFG(Scheme):
         ops = Operators(np.array(x), self._support(V), self.box, sim.state.m, self.order,
                         sim.kernel_name, self.mass, self.tol, self.maxiter, precond=precond,
                         cond=cond, subcells=self.hourglass > 0, grow=bool(self.params["grow"]),
-                        surface=True if self.free_surface else None)
+                        surface=True if self.free_surface else None, material=self.material)
         for k, v in ops.times.items():
             self.timers[k] = self.timers.get(k, 0.0) + v
         self._builds += 1
