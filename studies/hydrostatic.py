@@ -26,8 +26,8 @@ Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the forme
 settings; mfm and efg their own) and ``classic`` (the engine defaults before issue 20: constant
 alpha = 1, cubic, 32 neighbours) at ratio 10 (quick; full: 10 and 100 and
 the free surface). **Unsupported schemes are rows, not crashes** (choice): every case runs,
-and a scheme that refuses the problem at set-up (mfm: "supports the ideal gas only" for the
-stiffened gas) is recorded with
+and a scheme that refuses the problem at set-up (mfm: "supports IdealGas, StiffenedGas only"
+for the Tait equation of the full mode) is recorded with
 status "unsupported: <its message>"; one that breaks down while running as "failed at t = ...".
 
 Tables: ``air_water.md`` (one scheme per row: v_rms/c_s at t = 1 at every ratio, ``default``
@@ -52,8 +52,9 @@ from meshless.study import load_helper
 DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gravity: spurious "
                "v_rms/c_s of every scheme; a standing wave on the free surface")
 #: 2: efg runs the free surface (its cells cut by vacuum generators; it refused it in 1);
-#: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed), the standing wave
-VERSION = 3
+#: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed), the standing wave;
+#: 4: mfm runs the stiffened gas (it was "unsupported")
+VERSION = 4
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("air_water_vrms",)
 

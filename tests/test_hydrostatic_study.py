@@ -219,12 +219,14 @@ def test_free_surface():
     ensemble built here (``SURFACE_SEEDS``): in every start the surface sinks by more than two
     spacings and moves at v/c > 1e-3, and the ensemble medians lie in a band (displacement
     2.3-3.6, mean -3.2 to -2.2).  SPSPH holds the surface to 1e-3 spacing in every start (the
-    same to 1e-10: not round-off-seeded); ssph breaks down in its first steps; mfm refuses the
-    stiffened gas.
+    same to 1e-10: not round-off-seeded); ssph breaks down in its first steps; so does mfm (it
+    refused the stiffened gas before issue 18's EOS item): its kernel density at the top row is
+    0.77 of the liquid's, so P + p_inf < 0 there.
     """
     s, m = surface("ssph"), surface("mfm")
     assert s["status"] == "failed" and "internal energy" in s["error"] and s["t_fail"] < 0.01
-    assert m["status"] == "unsupported" and "supports the ideal gas only" in m["error"]
+    assert m["status"] == "failed" and "P + p_inf" in m["error"] and m["t_fail"] < 0.01
+    assert m["particle"] is not None and m["quantity"] == "P"
     ds = [surface("disph", ulp_seed=k) for k in SURFACE_SEEDS]
     ps = [surface("spsph", ulp_seed=k) for k in SURFACE_SEEDS[:3]]
     assert all(r["status"] == "ok" for r in ds + ps)
@@ -257,7 +259,8 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
     # since its cut cells (vacuum generators): both rows ok, the surface at rest
     assert a[4].startswith("| efg | default | ") and a[4].endswith(" | ok |")
     f = (out / "free_surface.md").read_text().splitlines()
-    assert "| mfm | default | stiffened | 32 |" in f[3] and "supports the ideal gas only" in f[3]
+    assert "| mfm | default | stiffened | 32 |" in f[3] and "failed at t = " in f[3]
+    assert "P + p_inf" in f[3]
     assert f[4].startswith("| efg | default | stiffened | 32 |") and f[4].endswith(" | ok |")
     cols = [c.strip() for c in f[0].strip("|").split("|")]
     row = [c.strip() for c in f[4].strip("|").split("|")]
@@ -269,7 +272,7 @@ def test_hydrostatic_study_quick_end_to_end(tmp_path, monkeypatch):
                     "amplitude T | rms deviation | max rest of top row dx | status |")
     assert [ln.split(" | ")[0][2:] + "/" + ln.split(" | ")[1] for ln in w[2:]] == \
         ["disph/default", "mfm/default", "efg/default", "efg/inviscid"]
-    assert "supports the ideal gas only" in w[3]
+    assert "failed at t = " in w[3] and "P + p_inf" in w[3]
     cols = [c.strip() for c in w[0].strip("|").split("|")]
     row = [c.strip() for c in w[5].strip("|").split("|")]
     assert row[-1] == "ok" and float(row[cols.index("rms deviation")]) < 0.05

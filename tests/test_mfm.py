@@ -502,3 +502,40 @@ def test_exact_solver_option_runs_and_agrees():
     res = hydro.run(prob, scheme="mfm", progress=False, riemann="exact")
     b = prob.measure(res.state)
     assert b["l1_rho"] == pytest.approx(a["l1_rho"], rel=0.1)
+
+
+def test_mfm_stiffened_gas_shock_tube_against_the_shifted_exact_solution():
+    # issue 18 (every EOS of hydro/eos.py in every scheme): mfm solves its Riemann problems in
+    # the shifted pressure P + p_inf, in which the stiffened gas is an ideal gas, and fluxes the
+    # physical P*. Sod with p_inf = 2 (n = 400, t = 0.2) against the exact solution (the ideal
+    # solution of the shifted states, Menikoff & Plohr 1989 sec. II.B), beside the ideal-gas
+    # run of the shifted tube itself. Measured: L1(rho) 0.0115 against 0.0101; energy exact.
+    from meshless.hydro.eos import StiffenedGas
+    from meshless.reference import riemann
+    pinf, g = 2.0, 1.4
+    out = {}
+    for kind in ("stiffened", "shifted ideal"):
+        p = problems.get("sod", dim=1, n=400)
+        P = (g - 1.0) * p.rho * p.u
+        if kind == "stiffened":
+            p.eos = StiffenedGas(g, pinf)
+            p.u = (P + g * pinf) / ((g - 1.0) * p.rho)
+        else:
+            p.u = (P + pinf) / ((g - 1.0) * p.rho)
+        r = hydro.run(p, scheme="mfm", t_end=0.2, progress=False)
+        x = r.state.x[:, 0]
+        sel = np.abs(x) < 0.4
+        ex = riemann.sample((1.0, 0.0, 1.0 + pinf), (0.125, 0.0, 0.1 + pinf), g, x[sel], 0.2)
+        shift = 0.0 if kind == "stiffened" else pinf
+        out[kind] = (np.mean(np.abs(r.state.rho[sel] - ex["rho"])),
+                     np.mean(np.abs(r.state.p[sel] + pinf - shift - ex["p"])),
+                     abs(r.log["energy"][-1] / r.log["energy"][0] - 1.0))
+    print("mfm Sod, p_inf = 2: " + "; ".join(f"{k}: L1(rho) {a:.4g}, L1(p) {b:.4g}, dE/E {c:.1e}"
+                                              for k, (a, b, c) in out.items()))
+    (l1s, lps, es), (l1i, lpi, _) = out["stiffened"], out["shifted ideal"]
+    assert l1s < 0.02 and l1s < 1.3 * l1i and lps < 1.3 * lpi
+    assert es < 1e-12
+    with pytest.raises(ValueError, match="supports IdealGas, StiffenedGas only, and this problem "
+                                         "uses Tait"):
+        hydro.run(problems.get("free_surface", dim=1, n=8, eos="tait"), scheme="mfm",
+                  max_steps=1, progress=False)

@@ -363,8 +363,8 @@ def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
     periodic box), so the 1D column is asked for by ``dim=1``; the breakdown is checked at the
     ``classic`` settings (cubic, constant viscosity: t_fail 0.0223, in the band; at the
     defaults, quintic with the switch, it comes earlier, 0.0145). The refusal is mfm's of the
-    stiffened gas: efg, the refusal here before, runs walls since issue 19 and free surfaces,
-    1D included, since its cut cells."""
+    Tait equation (it runs the stiffened gas since issue 18's EOS item): efg, the refusal here
+    before, runs walls since issue 19 and free surfaces, 1D included, since its cut cells."""
     from meshless import problems
     from meshless.study import load_helper, studies_dir
     flows = load_helper(studies_dir() / "kh.py", "_flows")
@@ -376,9 +376,9 @@ def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
     assert rec["status"] == "failed" and rec["particle"] == 16 and rec["quantity"] == "u"
     assert 0.02 < rec["t_fail"] < 0.025 and "internal energy of particle 16" in rec["error"]
     with pytest.raises(flows.CaseFailed) as info:
-        flows.run(prob, "mfm", t_end=0.05)
+        flows.run(problems.get("free_surface", dim=1, n=8, eos="tait"), "mfm", t_end=0.05)
     assert info.value.record["status"] == "unsupported"
-    assert "supports the ideal gas only" in info.value.record["error"]
+    assert "supports IdealGas, StiffenedGas only" in info.value.record["error"]
     r = flows.run_series(prob, "ssph", [0.0, 0.01, 0.02, 0.03, 0.04],
                          lambda st, t: {"t": t}, **classic)
     assert r["t"] == [0.0, 0.01, 0.02] and r["status"] == "failed"

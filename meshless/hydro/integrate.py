@@ -311,8 +311,12 @@ class Simulation:
         self.dim = (fields["x"] if fields else state.x).shape[1]
         self.eos = getattr(problem, "eos", None) or IdealGas(float(problem.gamma))
         self.gamma = float(self.eos.gamma)
-        if not isinstance(self.eos, IdealGas) and not self.scheme.general_eos:
-            raise ValueError(f"scheme {self.scheme.name!r} supports the ideal gas only, and this "
+        kinds = self.scheme.general_eos
+        if not (isinstance(self.eos, IdealGas) or kinds is True
+                or (isinstance(kinds, tuple) and type(self.eos).__name__ in kinds)):
+            what = "the ideal gas only" if not kinds else \
+                ", ".join(k for k in kinds) + " only"
+            raise ValueError(f"scheme {self.scheme.name!r} supports {what}, and this "
                              f"problem uses {type(self.eos).__name__}; use a scheme of the (Z, y) "
                              "family (ssph, disph, ydisph, ve, spsph, ...)")
         # what the caller leaves at None comes from the defaults table (hydro.defaults, issue 20)

@@ -78,7 +78,8 @@ class Scheme:
     (names of extra per-particle fields in ``state.extra`` that the leapfrog kicks with the
     rates ``evaluate`` returns as ``rates={name: d/dt}``; read them with ``sim.field(name)``),
     ``general_eos`` (evaluate uses ``sim.eos`` for p and c, so any equation of state of
-    :mod:`meshless.hydro.eos` works; False: ideal gas only), ``uses_viscosity`` (False: the
+    :mod:`meshless.hydro.eos` works; False: ideal gas only; a tuple: the names of the
+    equation-of-state classes it supports), ``uses_viscosity`` (False: the
     scheme ignores ``av``, e.g. a Riemann solver dissipates instead), ``conductivity``;
     ``default_neighbours`` / ``default_kernel`` override the engine's defaults per scheme;
     ``defaults`` lists the scheme's parameters and their default values; ``compiled``: the

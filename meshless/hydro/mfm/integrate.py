@@ -51,6 +51,7 @@ import numpy as np
 
 from meshless.errors import Breakdown
 from meshless.hydro.external import ARRAY, NONE, compiled_form
+from meshless.hydro.mfm.scheme import pinf
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.stages import finish
 from meshless.hydro.state import check_inside, check_u
@@ -74,10 +75,13 @@ def _kick(sim, v, uE, hdt, mv):
 
 
 def entropy_mode(sim, uE, uA, eta):
-    """The particles whose pressure follows their entropy (module docstring, "cold flows")."""
+    """The particles whose pressure follows their entropy (module docstring, "cold flows"); the
+    thermal energy of a stiffened gas is u - p_inf / rho (its shifted pressure's ideal-gas u)."""
     st = sim.state
     ex = st.extra
-    bad = ~(uE > 0.0) & ~st.fixed
+    pi = pinf(sim.eos)
+    uth = uE - pi / st.rho
+    bad = ~(uth > 0.0) & ~st.fixed
     if not eta > 0.0:
         return bad
     scale = ex["mfm_ekin"]
@@ -85,7 +89,7 @@ def entropy_mode(sim, uE, uA, eta):
         a_ext = st.a - ex["mfm_ah"]
         L = st.V ** (1.0 / sim.dim)
         scale = np.maximum(scale, np.sqrt(np.sum(a_ext * a_ext, axis=1)) * L)
-    return ((uE < eta * scale) & (uE < uA) & ~st.fixed) | bad
+    return ((uth < eta * scale) & (uE < uA) & ~st.fixed) | bad
 
 
 def _evaluate(scheme, sim, x, v, u, t):
@@ -105,6 +109,18 @@ def _evaluate(scheme, sim, x, v, u, t):
             exc.t = float(t)
         raise
     out = scheme.evaluate(sim, x, v, u, st.V, st.alpha_visc, t)
+    bad = np.flatnonzero(~(out.c > 0.0) & ~st.fixed)
+    if bad.size:
+        # the shifted pressure P + p_inf of the face states is <= 0: a stiffened gas in
+        # tension beyond -p_inf (a kernel density that falls at a free surface), or u <= 0
+        i = int(bad[0])
+        pi = pinf(sim.eos)
+        raise Breakdown(f"mfm: particle {i} has P + p_inf = {float(out.P[i]) + pi:.6g} <= 0 "
+                        f"(rho = {float(out.rho[i]):.6g}, u = {float(u[i]):.6g}, p_inf = {pi:g}) "
+                        f"at t={float(t)!r} (x={x[i].tolist()}): its sound speed is not real. "
+                        "At a free surface mfm's kernel density falls below the liquid's; use a "
+                        "scheme with a free-surface treatment (efg, spsph), or lower cfl",
+                        t=float(t), particle=i, quantity="P", value=float(out.P[i]))
     if sim.accel is None:
         akind, aprm, ext = NONE, np.zeros(1), np.zeros((0, dim))
     else:
@@ -139,11 +155,12 @@ def step(scheme, sim, dt):
     with the end state's ``h`` and ``vsig`` (the engine takes the next step from them)."""
     st = sim.state
     g = sim.gamma
+    pi = pinf(sim.eos)
     eta = float(scheme.params["cold_switch"])
     ex = st.extra
     if "mfm_uE" not in ex:
         ex["mfm_uE"] = st.u.copy()
-        ex["mfm_A"] = (g - 1.0) * st.u / st.rho ** (g - 1.0)
+        ex["mfm_A"] = (g - 1.0) * (st.u - pi / st.rho) / st.rho ** (g - 1.0)
     t1 = sim.t + dt
     with threads_for(st.n):
         hdt = 0.5 * dt
@@ -161,7 +178,7 @@ def step(scheme, sim, dt):
         # entropy-mode particles is recomputed from A at the new density)
         vp, uEp = _kick(sim, v, uE, hdt, mv)
         A = ex["mfm_A"]
-        uAp = A * st.rho ** (g - 1.0) / (g - 1.0)
+        uAp = A * st.rho ** (g - 1.0) / (g - 1.0) + pi / st.rho
         ent = entropy_mode(sim, uEp, uAp, eta)
         scheme._entropy_mode = (ent, A)
         up = np.where(ent, uAp, uEp)
@@ -171,10 +188,10 @@ def step(scheme, sim, dt):
         out, h, vsig = _evaluate(scheme, sim, st.x, vp, up, t1)
         v1, uE1 = _kick(sim, v, uE, hdt, mv)
         rho = st.rho
-        uA = A * rho ** (g - 1.0) / (g - 1.0)
+        uA = A * rho ** (g - 1.0) / (g - 1.0) + pi / rho
         ent = entropy_mode(sim, uE1, uA, eta)
         u1 = np.where(ent, uA, uE1)
-        ex["mfm_A"] = np.where(ent, A, (g - 1.0) * u1 / rho ** (g - 1.0))
+        ex["mfm_A"] = np.where(ent, A, (g - 1.0) * (u1 - pi / rho) / rho ** (g - 1.0))
         ex["mfm_uE"] = uE1
         st.v, st.u = v1, u1
     info = dict(out.info or {})

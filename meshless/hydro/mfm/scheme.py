@@ -256,7 +256,7 @@ def _pair_limit(qi, qj, qrec, frac, psi1, psi2, positive):
 
 
 @njit(cache=True)
-def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma,
+def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma, pinf,
               psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, normal_v, F, dU,
               dE, vsig, ekin, stats):
     """Pass 3 for particle i: the MFM fluxes of all its faces, each pair in canonical order
@@ -426,8 +426,11 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
             use_first = True
             n_first += 1
         if not (ps >= 0.0 and ps < np.inf):
-            ps = 0.0
+            ps = pinf                         # the physical P* = 0
             ss = 0.0
+        # q holds the shifted pressure P + p_inf (an ideal gas for the Riemann problem); the
+        # fluxes take the physical P* (docs/methods/mfm.md, "stiffened gas")
+        ps = ps - pinf
         # fluxes out of a (into b): momentum P* A, energy P* (S* + v_f . n) |A|
         fp0 = ps * A0
         fp1 = ps * A1
@@ -501,8 +504,15 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
     stats[i, 3] = n_ent
 
 
+def pinf(eos):
+    """p_inf of a stiffened gas (0 for the ideal gas): mfm solves its Riemann problems in the
+    shifted pressure P + p_inf, in which the stiffened gas is an ideal gas (eos.StiffenedGas)."""
+    return float(getattr(eos, "p_inf", 0.0))
+
+
 @njit(parallel=True, cache=True)
-def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_max, limit, lim,
+def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, pinf, cond_max, limit,
+              lim,
               psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, normal_v,
               omega, fgh, B, ncond, reg, q, grad, c, F, dU, dE, vsig, ekin, stats):
     """The three passes of one MFM evaluation (module docstring), each parallel over rows."""
@@ -511,10 +521,11 @@ def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_m
         _geometry_row(i, x, H, indptr, indices, L, per, kid, cond_max, omega, fgh, B, ncond, reg)
         rho = m[i] * omega[i]
         q[i, 0] = rho
+        # the shifted pressure P + p_inf of the stiffened gas (p_inf = 0: the ideal gas)
         if ent[i]:
-            P = A[i] * rho ** gamma            # entropy mode: P = A rho^gamma
+            P = A[i] * rho ** gamma            # entropy mode: P + p_inf = A rho^gamma
         else:
-            P = (gamma - 1.0) * rho * u[i]
+            P = (gamma - 1.0) * rho * u[i] - (gamma - 1.0) * pinf
         q[i, 1] = P
         for a in range(dim):
             q[i, 2 + a] = v[i, a]
@@ -527,7 +538,7 @@ def _mfm_pass(x, v, m, u, ent, A, H, indptr, indices, L, per, kid, gamma, cond_m
         else:
             _gradient_row(i, x, H, q, B, indptr, indices, L, per, kid, limit, lim, grad)
     for i in prange(n):
-        _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma,
+        _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, kid, gamma, pinf,
                   psi1, psi2, vol_corr, solver, first_order, midpoint, eps_entropic, normal_v,
                   F, dU, dE, vsig, ekin, stats)
 
@@ -659,8 +670,9 @@ class MFM(Scheme):
     adaptive_h = True
     #: the engine's artificial viscosity (``av``) does not act on this scheme
     uses_viscosity = False
-    #: the face states and the Riemann solver assume the ideal gas
-    general_eos = False
+    #: the face states and the Riemann solver take an ideal gas in the (shifted) pressure:
+    #: the ideal and the stiffened gas (``pinf``), not the Tait equation
+    general_eos = ("IdealGas", "StiffenedGas")
     default_neighbours = {1: 4.0, 2: 16.0, 3: 32.0}
     defaults = {"riemann": "hllc", "psi1": 0.5, "psi2": None, "cell_reach": 0.25,
                 "cond_max": 100.0, "volume_correction": True, "limiter": True,
@@ -752,7 +764,7 @@ class MFM(Scheme):
         ekin = np.empty(n)
         _mfm_pass(x, np.ascontiguousarray(v), st.m, np.ascontiguousarray(u), ent, Aent, st.H,
                   sim.pairs.indptr, sim.pairs.indices, sim.pairs.L, sim.pairs.per, sim.kid,
-                  sim.gamma, float(p["cond_max"]), lim,
+                  sim.gamma, pinf(sim.eos), float(p["cond_max"]), lim,
                   np.array([float(p["cell_reach"]), float(p["overshoot"]),
                             1.0 if p["cell_length"] == "reach" else 0.0]),
                   float(p["psi1"]) if lim else big,
@@ -772,7 +784,7 @@ class MFM(Scheme):
         info = {"ncond_max": float(np.max(ncond)), "regularised": float(np.sum(reg > 0)),
                 "sph_faces": float(tot[0]) / 2.0, "first_order_faces": float(tot[1]) / 2.0,
                 "exact_fallbacks": float(tot[2]) / 2.0, "entropic_faces": float(tot[3]) / 2.0}
-        return Evaluation(F=F, dU=dU, rho=q[:, 0].copy(), P=q[:, 1].copy(), c=c, vsig=vsig,
+        return Evaluation(F=F, dU=dU, rho=q[:, 0].copy(), P=q[:, 1] - pinf(sim.eos), c=c, vsig=vsig,
                           h=2.0 * Vol ** (1.0 / dim), V=Vol, Z=np.ones(n), y=omega, info=info)
 
     def output(self, sim):
