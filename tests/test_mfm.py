@@ -535,7 +535,27 @@ def test_mfm_stiffened_gas_shock_tube_against_the_shifted_exact_solution():
     (l1s, lps, es), (l1i, lpi, _) = out["stiffened"], out["shifted ideal"]
     assert l1s < 0.02 and l1s < 1.3 * l1i and lps < 1.3 * lpi
     assert es < 1e-12
-    with pytest.raises(ValueError, match="supports IdealGas, StiffenedGas only, and this problem "
-                                         "uses Tait"):
-        hydro.run(problems.get("free_surface", dim=1, n=8, eos="tait"), scheme="mfm",
-                  max_steps=1, progress=False)
+
+
+def test_mfm_tait_weak_tube_on_its_isentrope():
+    # the Tait equation is an isentrope of the shifted ideal gas, P + (B - p_b) = (B / rho0^gamma)
+    # rho^gamma: every particle in entropy mode with that A. A weak tube (rho 1.02 | 1, c0 = 10,
+    # n = 400, t = 0.02) against the shifted ideal-gas exact solution, which differs from the
+    # barotropic one at third order in the jump: measured L1(rho) 0.0062 of the jump
+    from meshless.hydro.eos import Tait
+    from meshless.reference import riemann
+    eos = Tait(7.0, rho0=1.0, c0=10.0)
+    rl, rr, t = 1.02, 1.0, 0.02
+    pl, pr = float(eos.pressure(rl)), float(eos.pressure(rr))
+    p = problems.get("sod", dim=1, n=400, left=(rl, 0.0, pl), right=(rr, 0.0, pr + 1e-12),
+                     gamma=7.0)
+    p.eos = eos
+    p.u = np.asarray(eos.internal_energy(p.rho), float)
+    r = hydro.run(p, scheme="mfm", t_end=t, progress=False)
+    x = r.state.x[:, 0]
+    sel = np.abs(x) < 0.4
+    ex = riemann.sample((rl, 0.0, pl + eos.B), (rr, 0.0, pr + eos.B), 7.0, x[sel], t)
+    l1 = np.mean(np.abs(r.state.rho[sel] - ex["rho"])) / (rl - rr)
+    print(f"mfm Tait weak tube: L1(rho) / jump {l1:.4g}")
+    assert l1 < 0.02
+    assert np.allclose(r.state.u, eos.internal_energy(r.state.rho), rtol=1e-12)

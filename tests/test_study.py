@@ -362,9 +362,10 @@ def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
     dimension (2 for free_surface, where n = 8 is refused at set-up: H larger than half the
     periodic box), so the 1D column is asked for by ``dim=1``; the breakdown is checked at the
     ``classic`` settings (cubic, constant viscosity: t_fail 0.0223, in the band; at the
-    defaults, quintic with the switch, it comes earlier, 0.0145). The refusal is mfm's of the
-    Tait equation (it runs the stiffened gas since issue 18's EOS item): efg, the refusal here
-    before, runs walls since issue 19 and free surfaces, 1D included, since its cut cells."""
+    defaults, quintic with the switch, it comes earlier, 0.0145). The refusal is mfm's of an
+    equation of state outside hydro/eos.py (it runs the stiffened gas and the Tait equation
+    since issue 18's EOS item): efg, the refusal here before, runs walls since issue 19 and free
+    surfaces, 1D included, since its cut cells."""
     from meshless import problems
     from meshless.study import load_helper, studies_dir
     flows = load_helper(studies_dir() / "kh.py", "_flows")
@@ -375,10 +376,21 @@ def test_studies_record_a_breakdown_and_a_refusal(tmp_path):
     rec = info.value.record
     assert rec["status"] == "failed" and rec["particle"] == 16 and rec["quantity"] == "u"
     assert 0.02 < rec["t_fail"] < 0.025 and "internal energy of particle 16" in rec["error"]
+    class VanDerWaals:            # an equation of state mfm's Riemann solver does not take
+        gamma = 1.4
+
+        def pressure(self, rho, u):
+            return 0.4 * rho * u
+
+        def sound_speed(self, rho, u):
+            return np.sqrt(1.4 * 0.4 * u)
+
+    foreign = problems.get("sod", n=40)
+    foreign.eos = VanDerWaals()
     with pytest.raises(flows.CaseFailed) as info:
-        flows.run(problems.get("free_surface", dim=1, n=8, eos="tait"), "mfm", t_end=0.05)
+        flows.run(foreign, "mfm", t_end=0.05)
     assert info.value.record["status"] == "unsupported"
-    assert "supports IdealGas, StiffenedGas only" in info.value.record["error"]
+    assert "supports IdealGas, StiffenedGas, Tait only" in info.value.record["error"]
     r = flows.run_series(prob, "ssph", [0.0, 0.01, 0.02, 0.03, 0.04],
                          lambda st, t: {"t": t}, **classic)
     assert r["t"] == [0.0, 0.01, 0.02] and r["status"] == "failed"

@@ -51,7 +51,7 @@ import numpy as np
 
 from meshless.errors import Breakdown
 from meshless.hydro.external import ARRAY, NONE, compiled_form
-from meshless.hydro.mfm.scheme import pinf
+from meshless.hydro.mfm.scheme import barotropic, pinf
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.stages import finish
 from meshless.hydro.state import check_inside, check_u
@@ -79,6 +79,8 @@ def entropy_mode(sim, uE, uA, eta):
     thermal energy of a stiffened gas is u - p_inf / rho (its shifted pressure's ideal-gas u)."""
     st = sim.state
     ex = st.extra
+    if barotropic(sim.eos) is not None:
+        return np.ones(st.n, dtype=bool)        # Tait: every particle on its isentrope
     pi = pinf(sim.eos)
     uth = uE - pi / st.rho
     bad = ~(uth > 0.0) & ~st.fixed
@@ -160,7 +162,9 @@ def step(scheme, sim, dt):
     ex = st.extra
     if "mfm_uE" not in ex:
         ex["mfm_uE"] = st.u.copy()
-        ex["mfm_A"] = (g - 1.0) * (st.u - pi / st.rho) / st.rho ** (g - 1.0)
+        bar = barotropic(sim.eos)
+        ex["mfm_A"] = (g - 1.0) * (st.u - pi / st.rho) / st.rho ** (g - 1.0) if bar is None \
+            else np.full(st.n, bar)
     t1 = sim.t + dt
     with threads_for(st.n):
         hdt = 0.5 * dt

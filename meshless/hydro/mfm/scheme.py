@@ -62,6 +62,7 @@ from numba import njit, prange
 
 from meshless import kernels as _kernels
 from meshless.estimators import _invert, lv_apply, lv_moments, lv_sum
+from meshless.hydro.eos import Tait
 from meshless.hydro.mfm.riemann import SOLVERS, exact_star, solve_star
 from meshless.hydro.scheme import Evaluation, Scheme, register
 from meshless.hydro.pairkernels import _box_arrays, _powd, _sep
@@ -505,9 +506,19 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
 
 
 def pinf(eos):
-    """p_inf of a stiffened gas (0 for the ideal gas): mfm solves its Riemann problems in the
-    shifted pressure P + p_inf, in which the stiffened gas is an ideal gas (eos.StiffenedGas)."""
+    """The pressure shift p_inf in which the equation of state is an ideal gas (0 for the ideal
+    gas): mfm solves its Riemann problems in P + p_inf (docs/methods/mfm.md, "Equations of
+    state"): the stiffened gas's p_inf, the Tait equation's B - p_b."""
+    if isinstance(eos, Tait):
+        return float(eos.B - eos.p_b)
     return float(getattr(eos, "p_inf", 0.0))
+
+
+def barotropic(eos):
+    """A of P + p_inf = A rho^gamma for the Tait equation (B / rho0^gamma), None otherwise."""
+    if isinstance(eos, Tait):
+        return float(eos.B) / float(eos.rho0) ** float(eos.gamma)
+    return None
 
 
 @njit(parallel=True, cache=True)
@@ -670,9 +681,9 @@ class MFM(Scheme):
     adaptive_h = True
     #: the engine's artificial viscosity (``av``) does not act on this scheme
     uses_viscosity = False
-    #: the face states and the Riemann solver take an ideal gas in the (shifted) pressure:
-    #: the ideal and the stiffened gas (``pinf``), not the Tait equation
-    general_eos = ("IdealGas", "StiffenedGas")
+    #: the face states and the Riemann solver take an ideal gas in the (shifted) pressure
+    #: (``pinf``): the ideal and the stiffened gas, and the Tait equation as an isentrope of it
+    general_eos = ("IdealGas", "StiffenedGas", "Tait")
     default_neighbours = {1: 4.0, 2: 16.0, 3: 32.0}
     defaults = {"riemann": "hllc", "psi1": 0.5, "psi2": None, "cell_reach": 0.25,
                 "cond_max": 100.0, "volume_correction": True, "limiter": True,
@@ -758,7 +769,12 @@ class MFM(Scheme):
         big = 1e300
         ent, Aent = getattr(self, "_entropy_mode", None) or (None, None)
         self._entropy_mode = None
-        if ent is None:
+        bar = barotropic(sim.eos)
+        if bar is not None:
+            # Tait: P + p_inf = A rho^gamma at every particle, A fixed (the entropy mode)
+            ent = np.ones(n, dtype=np.bool_)
+            Aent = np.full(n, bar)
+        elif ent is None:
             ent = np.zeros(n, dtype=np.bool_)
             Aent = np.zeros(n)
         ekin = np.empty(n)
