@@ -53,8 +53,9 @@ DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gr
                "v_rms/c_s of every scheme; a standing wave on the free surface")
 #: 2: efg runs the free surface (its cells cut by vacuum generators; it refused it in 1);
 #: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed), the standing wave;
-#: 4: mfm runs the stiffened gas (it was "unsupported")
-VERSION = 4
+#: 4: mfm runs the stiffened gas (it was "unsupported"); 5: efg's liquid edge viscosity (the
+#: quadratic term only, the default for a stiffened gas in 1D/2D)
+VERSION = 5
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("air_water_vrms",)
 

@@ -145,8 +145,9 @@ def test_free_surface_column_stays_at_rest(column):
     print(f"free surface efg n=32 t=1: top row mean {m['surface_mean'] / par['dx']:.2e} dx, max "
           f"{m['surface_displacement_dx']:.2e} dx, pressure error {m['l1_p_surface']:.2e} rho g D, "
           f"max |v|/c0 {m['mach_max']:.2e}")
-    # the floors; measured 7.7e-6 dx and 9.8e-4 with the free-surface defaults of the
-    # subzonal reference (2.1e-5 and 1.2e-3 with the geometric one)
+    # the floors; measured 1.4e-7 dx and 9.8e-4 at the defaults (the free-surface
+    # defaults of the subzonal reference and a liquid's edge viscosity; 7.7e-6 dx with the
+    # linear viscosity term, 2.1e-5 and 1.2e-3 with the geometric reference)
     assert abs(m["surface_mean"]) / par["dx"] < 0.05
     assert m["surface_displacement_dx"] < 0.05
     assert m["l1_p_surface"] <= 0.05
@@ -156,7 +157,8 @@ def test_free_surface_column_stays_at_rest(column):
 def test_free_surface_without_the_cut_breaks_down():
     # the same column with the cells left uncut: the top row's cells reach across the vacuum
     # (a small headroom so that the periodic images still close them) and grow=True builds the
-    # shape functions there; measured: a breakdown at t = 0.81
+    # shape functions there; measured: a breakdown at t = 0.43 (0.81 with the linear viscosity
+    # term)
     prob = problems.get("free_surface", dim=2, n=32, headroom=0.125)
     with pytest.raises(Breakdown) as err:
         hydro.run(prob, scheme="efg", t_end=1.0, free_surface=False, grow=True, progress=False)
@@ -249,7 +251,8 @@ def test_3d_free_slab_conserves_momentum_and_the_energy_identity():
 @pytest.mark.full
 def test_3d_free_surface_column_stays_at_rest():
     # the stiffened-gas column in 3D (n = 16: 8 x 8 columns, 16 layers, ghost rows at the
-    # floor), its cells cut at the surface; no subzonal pressures in 3D. Measured at t = 0.5:
+    # floor), its cells cut at the surface; no subzonal pressures in 3D, so the linear edge
+    # viscosity stays on for a liquid (EFG.liquid_av has no 3D entry). Measured at t = 0.5:
     # top layer 2.75e-5 spacings, pressure error of the top rows 2.4e-3 rho g D, max |v|/c0
     # 2.2e-6 (96 s); the 2D tests above hold the control (the same run uncut breaks down)
     prob = problems.get("free_surface", dim=3, n=16)
@@ -308,10 +311,11 @@ def test_1d_free_column_cells_and_conservation():
 
 
 def test_1d_free_surface_column_at_rest_and_uncut():
-    # problems.free_surface in 1D (n = 100, t = 1): measured top particle 1.1e-5 spacings,
+    # problems.free_surface in 1D (n = 100, t = 1): measured top particle 9.6e-6 spacings,
     # pressure error of the top rows 3.8e-4 rho g D; uncut (free_surface=False, grow=True: the
-    # top cell reaches across the vacuum to the floor's ghosts) the top moves 0.034 spacings
-    # and the pressure error is 0.65 rho g D
+    # top cell reaches across the vacuum to the floor's ghosts) the top moves 0.031 spacings
+    # and the pressure error is 0.59 rho g D (1.1e-5, 3.8e-4; 0.034, 0.65 with the linear
+    # edge viscosity term, before a liquid's default dropped it)
     prob = problems.get("free_surface", dim=1, n=100)
     cut = prob.metrics["surface"](prob, hydro.run(prob, scheme="efg", t_end=1.0,
                                                   progress=False).state, 1.0)
@@ -357,32 +361,36 @@ def test_free_surface_defaults_are_the_relaxed_evolved_reference():
     # with a free surface in 2D the subzonal reference defaults to the evolved xi relaxed on
     # 5 l / c (SURFACE_HOURGLASS; docs/methods/efg-hydro.md sec. 7.1); given values are kept,
     # and periodic, walled and 1D runs keep their defaults
-    def used(prob, **kw):
+    # and a liquid's edge viscosity (hydro.defaults.resolve with the EOS: EFG.liquid_av, the
+    # quadratic term only, 1D and 2D)
+    def used(prob, av=None, **kw):
         sch = EFG(**kw)
-        hydro.run(prob, scheme=sch, max_steps=1, progress=False)
-        return sch.free_surface, sch.hourglass_ref, sch.hourglass_tau
+        hydro.run(prob, scheme=sch, max_steps=1, progress=False, av=av)
+        return sch.free_surface, sch.hourglass_ref, sch.hourglass_tau, sch.cL
     surf = problems.get("free_surface", dim=2, n=16)
-    assert used(surf) == (True, "evolved", 5.0)
-    assert used(surf, hourglass_ref="geometric", hourglass_tau=2.0) == (True, "geometric", 2.0)
-    assert used(problems.get("gresho", n=16)) == (False, "geometric", None)
-    assert used(problems.get("free_surface", dim=1, n=32)) == (True, "evolved", None)
+    assert used(surf) == (True, "evolved", 5.0, 0.0)
+    assert used(surf, av={}, hourglass_ref="geometric", hourglass_tau=2.0) == \
+        (True, "geometric", 2.0, 1.0)
+    assert used(problems.get("gresho", n=16)) == (False, "geometric", None, 1.0)
+    assert used(problems.get("free_surface", dim=1, n=32)) == (True, "evolved", None, 0.0)
+    assert used(problems.get("free_surface", dim=3, n=16))[3] == 1.0
 
 
 @pytest.mark.full
 def test_a_standing_gravity_wave_keeps_its_period_and_amplitude():
     # the cut cells move with the surface: a standing wave of amplitude 0.3 spacings
-    # (problems.free_surface(wave=0.3), n = 32, wavelength = the width 0.5, T = 1.77) with the
-    # free-surface defaults and the quadratic edge viscosity only. Measured: the mode amplitude
-    # at T/4 is 1.011 of the linear theory's, at 3T/4 -0.923 (spsph at its defaults -0.89), what
-    # it leaves of the top row 0.012 spacings. The control: the geometric reference (the
-    # periodic default) breaks down at 0.18 T (the rows below the surface disorder). With the
-    # default linear edge viscosity the run is stable but damped (0.83 at T/4, -0.47 at 3T/4:
-    # rho c_L c times the limiter's O(l^2) residual jump outweighs rho g a in a stiff liquid);
-    # a measured limit, not pinned.
+    # (problems.free_surface(wave=0.3), n = 32, wavelength = the width 0.5, T = 1.77) at the
+    # defaults: the free-surface defaults of the subzonal reference and a liquid's edge
+    # viscosity (the quadratic term only, EFG.liquid_av). Measured: the mode amplitude at T/4 is
+    # 1.011 of the linear theory's, at 3T/4 -0.923 (spsph at its defaults -0.89), what it leaves
+    # of the top row 0.012 spacings. The controls: the geometric reference (the periodic
+    # default) breaks down at 0.18 T (the rows below the surface disorder); with the linear
+    # term (av={}: c_L = 1) the run is stable but damped, 0.83 at T/4 and -0.47 at 3T/4 (rho c_L c
+    # times the limiter's O(l^2) residual jump outweighs rho g a in a stiff liquid)
     prob = problems.get("free_surface", dim=2, n=32, wave=0.3)
     T = prob.params["wave_period"]
     res = hydro.run(prob, scheme="efg", t_end=0.75 * T, snapshots=[0.25 * T, 0.75 * T],
-                    av={"alpha": 0.0, "beta": 2.0}, progress=False)
+                    progress=False)
     (t1, s1), (t2, s2) = res.snapshots
     q, h = prob.metrics["wave"](prob, s1, t1), prob.metrics["wave"](prob, s2, t2)
     print(f"standing wave efg: amplitude at T/4 {q['wave_amplitude']:.4f} (exact 1), at 3T/4 "
@@ -391,9 +399,12 @@ def test_a_standing_gravity_wave_keeps_its_period_and_amplitude():
     assert abs(h["wave_amplitude"] + 1.0) < 0.15
     assert max(q["wave_noise_dx"], h["wave_noise_dx"]) < 0.05
     with pytest.raises((Breakdown, ValueError)) as err:
-        hydro.run(prob, scheme="efg", t_end=0.5 * T, hourglass_ref="geometric",
-                  av={"alpha": 0.0, "beta": 2.0}, progress=False)
+        hydro.run(prob, scheme="efg", t_end=0.5 * T, hourglass_ref="geometric", progress=False)
     print(f"standing wave efg, geometric reference: {type(err.value).__name__} {err.value}")
+    lin = hydro.run(prob, scheme="efg", t_end=0.25 * T, av={}, progress=False)
+    a_lin = prob.metrics["wave"](prob, lin.state, 0.25 * T)["wave_amplitude"]
+    print(f"standing wave efg with the linear edge viscosity: amplitude at T/4 {a_lin:.4f}")
+    assert a_lin < 0.9
 
 
 def test_a_particle_cut_off_by_vacuum_has_a_closed_cell_and_no_face_maximum():

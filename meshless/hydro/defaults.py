@@ -37,7 +37,8 @@ from __future__ import annotations
 
 from meshless import kernels as _kernels
 
-__all__ = ["defaults", "resolve", "SPH_FAMILY", "PER_SCHEME", "ENGINE_NEIGHBOURS", "table"]
+__all__ = ["defaults", "resolve", "liquid", "SPH_FAMILY", "PER_SCHEME", "ENGINE_NEIGHBOURS",
+           "table"]
 
 #: the engine's neighbour numbers for the cubic spline (H = 4 dx in 1D; the pre-issue-20 default)
 ENGINE_NEIGHBOURS = {1: 8.0, 2: 32.0, 3: 64.0}
@@ -121,8 +122,19 @@ def _copy(d):
     return {k: (dict(v) if isinstance(v, dict) else v) for k, v in d.items()}
 
 
-def resolve(scheme, dim, kernel=None, neighbours=None, av=None):
+def liquid(eos) -> bool:
+    """A weakly compressible liquid: the Tait equation, or a stiffened gas with p_inf > 0 (its
+    sound speed is set by the stiffness, not by the flow)."""
+    from meshless.hydro.eos import StiffenedGas, Tait
+    return isinstance(eos, Tait) or (isinstance(eos, StiffenedGas) and eos.p_inf > 0)
+
+
+def resolve(scheme, dim, kernel=None, neighbours=None, av=None, eos=None):
     """Fill what the caller left at None from :func:`defaults` (module docstring).
+
+    A scheme with a ``liquid_av`` attribute ({dim: av}) takes that viscosity for a liquid
+    ``eos`` (:func:`liquid`): efg's edge viscosity without its linear term in 1D and 2D
+    (docs/defaults.md).
 
     Returns
     -------
@@ -130,6 +142,10 @@ def resolve(scheme, dim, kernel=None, neighbours=None, av=None):
     when given, else the table's dict.
     """
     d = defaults(scheme, dim)
+    if av is None and eos is not None and liquid(eos):
+        lav = (getattr(_flags(scheme)[1], "liquid_av", None) or {}).get(dim)
+        if lav is not None:
+            d["av"] = dict(lav)
     kname = d["kernel"] if kernel is None else _kernels.name_of(kernel, dim)
     if neighbours is None:
         if kname == d["kernel"]:

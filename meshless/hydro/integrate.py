@@ -320,7 +320,8 @@ class Simulation:
                              f"problem uses {type(self.eos).__name__}; use a scheme of the (Z, y) "
                              "family (ssph, disph, ydisph, ve, spsph, ...)")
         # what the caller leaves at None comes from the defaults table (hydro.defaults, issue 20)
-        kernel, neighbours, av = _resolve_defaults(self.scheme, self.dim, kernel, neighbours, av)
+        kernel, neighbours, av = _resolve_defaults(self.scheme, self.dim, kernel, neighbours, av,
+                                                   eos=self.eos)
         self.kernel_name = kernel
         self.kid = _kernels.kernel_id(kernel)
         self.n_ngb = float(neighbours)

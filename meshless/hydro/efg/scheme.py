@@ -417,6 +417,12 @@ class EFG(Scheme):
     evolves_volume = True
     general_eos = True          # p and c from sim.eos; the energy identity holds for any p(rho, u)
     default_neighbours = {d: (2.0 ** d) * _kernels.unit_ball_volume(d) for d in (1, 2, 3)}
+    #: a liquid's (Tait, stiffened gas) edge viscosity in 1D and 2D: the quadratic term only.
+    #: rho c_L c times the limiter's O(l^2) jump is of the order of the flow's own pressures
+    #: when c is the stiffness's, not the flow's (docs/methods/efg-hydro.md sec. 7.1, the
+    #: standing wave). 3D keeps the linear term: it has no subcells, and the viscosity is its
+    #: only damping (the 3D column at rest: max |v|/c0 2.4e-4 without it, 2.2e-6 with it)
+    liquid_av = {1: {"alpha": 0.0, "beta": 2.0}, 2: {"alpha": 0.0, "beta": 2.0}}
     defaults = {"kappa": None, "order": 1, "frame": "updated", "rebuild_every": None,
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
