@@ -39,8 +39,8 @@ import scipy.sparse as sp
 
 __all__ = ["Faces", "SurfaceFaces", "cells", "face_operator", "vacuum_generators"]
 
-#: free surfaces (2D): a vacuum generator is put at x_K + l_K e for each of ``VACUUM_DIRECTIONS``
-#: directions e where no particle lies within ``VACUUM_CLEAR`` l_K of it (docs/methods/efg-hydro.md
+#: free surfaces (2D; 3D below): a vacuum generator is put at x_K + l_K e for each of
+#: ``VACUUM_DIRECTIONS`` directions e where no particle lies within ``VACUUM_CLEAR`` l_K of it (docs/methods/efg-hydro.md
 #: sec. 7.1)
 VACUUM_DIRECTIONS = 8
 VACUUM_CLEAR = 0.9
@@ -613,10 +613,11 @@ def cells(x, box, free_surface=None) -> Faces:
     x : (N, dim) positions
     box : Box, periodic on every axis
     free_surface : True, (N,) float or None
-        Cut the cells by a free surface where the particles end (``Faces.surface``). 2D: by
-        vacuum generators (:func:`vacuum_generators`) at the spacings l_K given, or with True
-        at each particle's nearest-neighbour distance (:func:`nearest_distance`). 1D: a gap
-        wider than 1.9 times its particles' spacing is vacuum (:func:`_cells_1d`).
+        Cut the cells by a free surface where the particles end (``Faces.surface``). 2D and 3D:
+        by vacuum generators (:func:`vacuum_generators`) at the spacings l_K given, or with True
+        at each particle's nearest-neighbour distance in 2D, the median distance to its 6
+        nearest in 3D (:func:`nearest_distance`). 1D: a gap wider than 1.9 times its
+        particles' spacing is vacuum (:func:`_cells_1d`).
 
     Returns
     -------
