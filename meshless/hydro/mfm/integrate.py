@@ -51,7 +51,7 @@ import numpy as np
 
 from meshless.errors import Breakdown
 from meshless.hydro.external import ARRAY, NONE, compiled_form
-from meshless.hydro.mfm.scheme import barotropic, pinf
+from meshless.hydro.mfm.riemann import barotropic, pinf
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.stages import finish
 from meshless.hydro.state import check_inside, check_u

@@ -38,10 +38,11 @@ import math
 import numpy as np
 from numba import njit
 
+from meshless.hydro.eos import Tait
 from meshless.reference import riemann as _ref
 from meshless.reference.riemann import exact_star
 
-__all__ = ["hllc_star", "exact_star", "star", "SOLVERS"]
+__all__ = ["hllc_star", "exact_star", "star", "SOLVERS", "pinf", "barotropic"]
 
 #: solver name -> id used inside the numba face loop
 SOLVERS = {"hllc": 0, "exact": 1}
@@ -110,3 +111,19 @@ def star(left, right, gamma, solver="hllc"):
     g = _ref._gamma(gamma)
     ps, ss = solve_star(SOLVERS[solver], rl, ul, pl, rr, ur, pr, g)
     return float(ps), float(ss)
+
+
+def pinf(eos):
+    """The pressure shift p_inf in which the equation of state is an ideal gas (0 for the ideal
+    gas): mfm solves its Riemann problems in P + p_inf (docs/methods/mfm.md, "Equations of
+    state"): the stiffened gas's p_inf, the Tait equation's B - p_b."""
+    if isinstance(eos, Tait):
+        return float(eos.B - eos.p_b)
+    return float(getattr(eos, "p_inf", 0.0))
+
+
+def barotropic(eos):
+    """A of P + p_inf = A rho^gamma for the Tait equation (B / rho0^gamma), None otherwise."""
+    if isinstance(eos, Tait):
+        return float(eos.B) / float(eos.rho0) ** float(eos.gamma)
+    return None

@@ -62,8 +62,7 @@ from numba import njit, prange
 
 from meshless import kernels as _kernels
 from meshless.estimators import _invert, lv_apply, lv_moments, lv_sum
-from meshless.hydro.eos import Tait
-from meshless.hydro.mfm.riemann import SOLVERS, exact_star, solve_star
+from meshless.hydro.mfm.riemann import SOLVERS, barotropic, exact_star, pinf, solve_star
 from meshless.hydro.scheme import Evaluation, Scheme, register
 from meshless.hydro.pairkernels import _box_arrays, _powd, _sep
 
@@ -503,22 +502,6 @@ def _face_row(i, x, v, H, omega, fgh, B, q, grad, c, indptr, indices, L, per, ki
     stats[i, 1] = n_first
     stats[i, 2] = n_exact
     stats[i, 3] = n_ent
-
-
-def pinf(eos):
-    """The pressure shift p_inf in which the equation of state is an ideal gas (0 for the ideal
-    gas): mfm solves its Riemann problems in P + p_inf (docs/methods/mfm.md, "Equations of
-    state"): the stiffened gas's p_inf, the Tait equation's B - p_b."""
-    if isinstance(eos, Tait):
-        return float(eos.B - eos.p_b)
-    return float(getattr(eos, "p_inf", 0.0))
-
-
-def barotropic(eos):
-    """A of P + p_inf = A rho^gamma for the Tait equation (B / rho0^gamma), None otherwise."""
-    if isinstance(eos, Tait):
-        return float(eos.B) / float(eos.rho0) ** float(eos.gamma)
-    return None
 
 
 @njit(parallel=True, cache=True)
