@@ -486,12 +486,16 @@ def _farthest_vertex(fc, n):
     if fc.surface is not None:
         rel.append(fc.surface.frel.reshape(-1, 2))
         cell.append(np.repeat(fc.surface.owner, 2))
-    rel, cell = np.concatenate(rel), np.concatenate(cell)
+    return _farthest(np.concatenate(rel), np.concatenate(cell), n)
+
+
+def _farthest(rel, cell, n):
+    """Per cell, the largest |rel| over its rows (``cell`` the row's cell) and its direction."""
     dist = np.linalg.norm(rel, axis=1)
     order = np.lexsort((dist, cell))
     last = np.r_[cell[order][1:] != cell[order][:-1], True]
     far = np.zeros(n)
-    fdir = np.zeros((n, 2))
+    fdir = np.zeros((n, rel.shape[1]))
     k = order[last]
     far[cell[k]] = dist[k]
     fdir[cell[k]] = rel[k] / np.maximum(dist[k], 1e-300)[:, None]
@@ -586,16 +590,8 @@ def _cells_3d(x, box, vac=None):
         # per cell: the farthest vertex (the rounds of :func:`_free_cells`), from both sides
         side = [np.repeat(rp[touching, j], lens) for j in (0, 1)]
         own = [sd < n for sd in side]
-        rel = np.concatenate([Vv[o] - P[sd[o]] for sd, o in zip(side, own)])
-        cell = np.concatenate([sd[o] for sd, o in zip(side, own)])
-        dist = np.linalg.norm(rel, axis=1)
-        order = np.lexsort((dist, cell))
-        last = np.r_[cell[order][1:] != cell[order][:-1], True]
-        far, fdir = np.zeros(n), np.zeros((n, 3))
-        k = order[last]
-        far[cell[k]] = dist[k]
-        fdir[cell[k]] = rel[k] / np.maximum(dist[k], 1e-300)[:, None]
-        fc.farthest = (far, fdir)
+        fc.farthest = _farthest(np.concatenate([Vv[o] - P[sd[o]] for sd, o in zip(side, own)]),
+                                np.concatenate([sd[o] for sd, o in zip(side, own)]), n)
     return fc
 
 

@@ -199,19 +199,16 @@ def point_weights(faces, material, n, vertices, labels):
     instead was tried and broke down on air on water (docs/methods/efg-hydro.md sec. 7.2)."""
     mat = np.searchsorted(labels, np.asarray(material))
     sf = faces.surface
-    rho = np.ones(n)
-    pt, cm, w = [np.arange(n)], [mat], [rho]
+    pt, cm = [np.arange(n)], [mat]
     nq = faces.qface.size
     off = n
     for cell in (faces.owner, faces.neigh):
         pt.append(off + np.arange(nq))
         cm.append(mat[cell[faces.qface]])
-        w.append(rho[cell[faces.qface]])
     off += nq
     if sf is not None:
         pt.append(off + np.arange(sf.qface.size))
         cm.append(mat[sf.owner[sf.qface]])
-        w.append(rho[sf.owner[sf.qface]])
         off += sf.qface.size
     total = off
     if vertices:
@@ -223,10 +220,8 @@ def point_weights(faces, material, n, vertices, labels):
             for j in (0, 1):
                 pt.append(off + fv[:, j])
                 cm.append(mat[cell])
-                w.append(rho[cell])
     W = np.zeros((total, labels.size))
-    np.add.at(W, (np.concatenate(pt), np.concatenate(cm)), np.concatenate(w))
-    W = (W > 0.0).astype(float)
+    W[np.concatenate(pt), np.concatenate(cm)] = 1.0
     return W / W.sum(axis=1, keepdims=True)
 
 
