@@ -282,7 +282,7 @@ def test_sigkilled_study_resumes_and_status_counts(tmp_path):
     assert (out / "slow" / "rows.txt").read_text() == "0 1 2 3 4 5"
 
 
-def test_default_cost_and_largest_first(toy, tmp_path):
+def test_default_cost_and_largest_first(toy, tmp_path, monkeypatch):
     assert study.default_cost({"n": 10, "dim": 2}) == pytest.approx(100 ** 1.5)
     assert study.default_cost({"N": 1000, "dim": 3, "t_end": 2.0}) == pytest.approx(2e4)
     assert study.default_cost({"kernel": "cubic"}) == 1.0
@@ -296,10 +296,31 @@ def test_default_cost_and_largest_first(toy, tmp_path):
         "    with open(HERE / 'order.txt', 'a') as f: f.write(f\"{p['i']}\\n\")\n"
         "    time.sleep(0.2)\n    return {'i': p['i']}\n"
         "def report(r, o, q): pass\n")
+    # the order of submission is the claim; the order the workers start in is not (a worker
+    # whose spawn stalls under load lets the other take the next case first), so the pool's
+    # submissions are recorded, and the cases still run on a real pool of two
+    submitted = []
+    make = study._make_executor
+
+    class Recording:
+        def __init__(self, ex):
+            self._ex = ex
+
+        def submit(self, fn, target, case, *args):
+            submitted.append(case["i"])
+            return self._ex.submit(fn, target, case, *args)
+
+        def __getattr__(self, name):
+            return getattr(self._ex, name)
+
+    def recording(workers, scheduler):
+        ex, closer = make(workers, scheduler)
+        return Recording(ex), closer
+    monkeypatch.setattr(study, "_make_executor", recording)
     run = study.run_study("ordered", workers=2, out=tmp_path / "o", directory=toy, progress=False)
     assert run.ok
-    started = [int(s) for s in (toy / "order.txt").read_text().split()]
-    assert set(started[:2]) == {3, 2} and set(started[2:]) == {1, 0}
+    assert submitted == [3, 2, 1, 0]
+    assert sorted(int(s) for s in (toy / "order.txt").read_text().split()) == [0, 1, 2, 3]
     (toy / "badcost.py").write_text((toy / "ordered.py").read_text().replace(
         "return float(p['i'])", "return float('nan')"))
     with pytest.raises(ValueError, match="cost.*return a finite number"):
