@@ -575,28 +575,29 @@ def gresho_l1(n, t_end=1.0, **kw):
 
 
 def test_gresho_16():
-    # issue 19 defaults (limited viscosity, subzonal pressures k = 0.3 geometric, shear
-    # trigger): measured 0.188 at 16^2 (issue 9: 0.250)
+    # issue 19 defaults (limited viscosity with its linear term at 0.25 outside compressions,
+    # subzonal pressures k = 0.3 geometric, shear trigger): measured 0.1334 at 16^2 (0.188 with
+    # the full linear term; issue 9: 0.250)
     l1 = gresho_l1(16)
     print(f"Gresho 16^2 t=1: L1(v_phi) {l1:.4f}")
-    assert l1 == pytest.approx(0.188, rel=0.1)
+    assert l1 == pytest.approx(0.1334, rel=0.1)
+    assert gresho_l1(16, shear_alpha=1.0) == pytest.approx(0.188, rel=0.1)
 
 
 @pytest.mark.full
 def test_gresho_order_16_24_32():
-    # the issue's floors (L1 at 32^2 <= 0.087, ssph's; order >= 1.0 over 16..32) are met with
-    # hourglass=0: measured 0.113 / 0.0525 (order 1.11; 24^2: 0.065); the default k = 0.3 (kept
-    # for KH, which breaks down at t = 1.31 at 48^2 with k = 0) gives 0.188 / 0.127 / 0.107
-    # (order 0.81), still half issue 9's 0.1995 (order 0.30)
+    """The issue's floors at the defaults: L1(v_phi) at 32^2 <= 0.087 (ssph's) and order >= 1.0
+    over 16..32. Measured 0.1334 / 0.0930 / 0.0615, order 1.10 (the full linear term,
+    shear_alpha=1: 0.188 / 0.127 / 0.107, order 0.81; hourglass=0: 0.113 / 0.065 / 0.0525,
+    but KH 48^2 breaks down at t = 1.31)."""
     ns = np.array([16, 24, 32])
     l1 = np.array([gresho_l1(int(n)) for n in ns])
     order = convergence_order(1.0 / ns, l1)
-    l1_0 = np.array([gresho_l1(int(n), hourglass=0) for n in (16, 32)])
-    order_0 = convergence_order(1.0 / np.array([16, 32]), l1_0)
+    full = gresho_l1(32, shear_alpha=1.0)
     print(f"Gresho t=1 L1(v_phi) default {dict(zip(ns.tolist(), l1.round(4).tolist()))}, order "
-          f"{order:.2f}; hourglass=0 16, 32: {l1_0.round(4).tolist()}, order {order_0:.2f}")
-    assert l1_0[-1] <= 0.087 and order_0 >= 1.0
-    assert l1[-1] < 0.12 and order > 0.6 and l1[-1] < 0.6 * 0.1995
+          f"{order:.2f}; shear_alpha=1 at 32^2: {full:.4f}")
+    assert l1[-1] <= 0.087 and order >= 1.0
+    assert l1[-1] == pytest.approx(0.0615, rel=0.1) and full == pytest.approx(0.107, rel=0.1)
 
 
 def kh(n, t_end=2.0, **kw):

@@ -36,7 +36,7 @@ def _lim(a, b, kind):
 
 
 @njit(parallel=True, cache=True)
-def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
+def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1, sws, g0, g1):
     """The face loop of :func:`limited_jump`: the least-squares sums (a scatter, sequential),
     then the per-cell gradients and the per-face limited jumps (independent: parallel)."""
     n = V.size
@@ -104,6 +104,8 @@ def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
             corr *= np.exp(-((eta - eta_c) / eta_f) ** 2)
         cm = max(comp[k], comp[l])
         sw = min(1.0, max(0.0, (cm - c0) / (c1 - c0)))
+        if sws.shape[0] > 0:
+            sws[f] = min(1.0, max(0.0, (cm - g0) / (g1 - g0)))
         corr *= 1.0 - sw
         if delta < 0.0:
             corr = min(0.0, max(corr, delta))
@@ -113,13 +115,18 @@ def _jump(K, L, d, area, v, V, c, kind, eta_c, eta_f, c0, c1):
     return out
 
 
-def limited_jump(K, L, d, area, v, V, c, limiter="vanleer", eta=(0.5, 0.2), switch=(0.02, 0.1)):
-    """w* per face (module docstring). ``d`` (nf, dim): x_L - x_K (minimum image)."""
+def limited_jump(K, L, d, area, v, V, c, limiter="vanleer", eta=(0.5, 0.2), switch=(0.02, 0.1),
+                 with_switch=False, gate=(0.02, 0.1)):
+    """w* per face (module docstring). ``d`` (nf, dim): x_L - x_K (minimum image).
+    ``with_switch``: also return, per face, the compression switch at the thresholds ``gate``
+    (the linear term's gate of efg's ``shear_alpha``, docs/methods/efg-hydro.md sec. 11.4)."""
     kind = LIMITERS[limiter]
     if kind < 0:
         raise ValueError("limited_jump: limiter 'none' has no reconstruction")
-    return _jump(np.ascontiguousarray(K, np.int64), np.ascontiguousarray(L, np.int64),
-                 np.ascontiguousarray(d, float), np.ascontiguousarray(area, float),
-                 np.ascontiguousarray(v, float), np.ascontiguousarray(V, float),
-                 np.ascontiguousarray(c, float), kind, float(eta[0]), float(eta[1]),
-                 float(switch[0]), float(switch[1]))
+    sws = np.empty(len(K) if with_switch else 0)
+    out = _jump(np.ascontiguousarray(K, np.int64), np.ascontiguousarray(L, np.int64),
+                np.ascontiguousarray(d, float), np.ascontiguousarray(area, float),
+                np.ascontiguousarray(v, float), np.ascontiguousarray(V, float),
+                np.ascontiguousarray(c, float), kind, float(eta[0]), float(eta[1]),
+                float(switch[0]), float(switch[1]), sws, float(gate[0]), float(gate[1]))
+    return (out, sws) if with_switch else out

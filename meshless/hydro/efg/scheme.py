@@ -88,6 +88,16 @@ LIMITER_DEFAULT = "vanleer"
 #: the shock switch of the reconstruction: none below a compression -div v l / c of the first
 #: value, full viscosity above the second (linear in between)
 SHOCK_ON = (0.02, 0.1)
+#: the linear term of the edge viscosity outside compressions, as a fraction of c_L, per
+#: dimension (docs/methods/efg-hydro.md sec. 11.4): 2D's 0.25 meets the Gresho floors (L1 0.0615
+#: at 32^2, order 1.10 over 16..32; 1: 0.107, 0.81) and lifts KH 48^2 (M/grid(1) 0.60, was
+#: 0.48); 1D and 3D keep the full term (no flow there measured the trade)
+SHEAR_ALPHA = {1: 1.0, 2: 0.25, 3: 1.0}
+#: the compression (-div v l / c, the larger of the face's two cells) from which the linear term
+#: returns to full strength: none below the first value, full above the second (linear in
+#: between). Above SHOCK_ON's: the particle noise of a vortex compresses its cells by 0.02-0.1
+#: (with SHOCK_ON as the gate, Gresho's order over 16..32 was 0.78)
+SHEAR_GATE = (0.1, 0.5)
 #: below eta = s / l = ETA_CRIT the reconstruction fades (full viscosity for close pairs)
 ETA_CRIT, ETA_FOLD = 0.5, 0.2
 
@@ -315,6 +325,30 @@ def check_support(phi, kappa, n_ngb_equiv, dim, order, limit=MIN_SINGULAR):
     return s
 
 
+def _shear_settings(alpha, gate, dim):
+    """(shear_alpha, shear_gate) from the parameters (None: :data:`SHEAR_ALPHA`,
+    :data:`SHEAR_GATE`), checked."""
+    a = SHEAR_ALPHA[dim] if alpha is None else alpha
+    try:
+        a = float(a)
+    except (TypeError, ValueError):
+        a = float("nan")
+    if not 0.0 <= a <= 1.0:
+        raise ValueError(f"efg shear_alpha={alpha!r} must be in [0, 1]: the fraction of the "
+                         f"edge viscosity's linear term kept outside compressions (default "
+                         f"{SHEAR_ALPHA[dim]:g} in {dim}D; 1 = the full term everywhere)")
+    g = SHEAR_GATE if gate is None else gate
+    try:
+        g = (float(g[0]), float(g[1])) if len(g) == 2 else None
+    except (TypeError, ValueError):
+        g = None
+    if g is None or not 0.0 <= g[0] < g[1]:
+        raise ValueError(f"efg shear_gate={gate!r} must be two compressions 0 <= C0 < C1 "
+                         f"(-div v l / c at which the linear term starts and ends returning to "
+                         f"full strength; default {SHEAR_GATE})")
+    return a, g
+
+
 def _cofactor(F):
     """cof(F) = det(F) F^-T per cell, F of shape (N, d, d)."""
     d = F.shape[1]
@@ -383,6 +417,12 @@ class EFG(Scheme):
         velocities (:mod:`~meshless.hydro.efg.limiter`, sec. 11.3); "none": the raw jump.
     limit_quadratic : bool
         The quadratic term uses the limited jump too (True).
+    shear_alpha : float or None
+        The fraction of the linear term c_L kept where the flow does not compress (a cell
+        compression -div v l / c below ``shear_gate[0]``; full c_L above ``shear_gate[1]``,
+        linear in between; sec. 11.4). None: 0.25 in 2D, 1 in 1D and 3D (``SHEAR_ALPHA``).
+    shear_gate : (C0, C1) or None
+        The compressions of that switch (None: ``SHEAR_GATE`` = (0.1, 0.5)).
     grow : bool
         Where the particles are sparse (a vacuum-bordered flow: the Keplerian disc's empty
         centre and corners), a face point that too few supports cover sees every support
@@ -422,8 +462,8 @@ class EFG(Scheme):
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
                 "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
-                "limiter": None, "limit_quadratic": True, "grow": False, "free_surface": None,
-                "materials": None}
+                "limiter": None, "limit_quadratic": True, "shear_alpha": None, "shear_gate": None,
+                "grow": False, "free_surface": None, "materials": None}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -545,6 +585,7 @@ class EFG(Scheme):
         m = np.asarray(sim.state.m, float)
         self._mass_contrast = bool(m.max() > 1.5 * m.min())
         self.limit_quadratic = bool(p["limit_quadratic"])
+        self.shear_alpha, self.shear_gate = _shear_settings(p["shear_alpha"], p["shear_gate"], dim)
         if not isinstance(p["grow"], (bool, np.bool_)):
             raise ValueError(f"efg grow={p['grow']!r} must be True or False (dilate the MLS "
                              "supports at face points no support covers)")
@@ -759,10 +800,20 @@ class EFG(Scheme):
         w = efg_visc.normal_jump(K, L, nrm, np.ascontiguousarray(v, dtype=float))
         comp = np.minimum(w, 0.0)
         tl = time.perf_counter()
-        wq = comp if self.limiter == "none" else \
-            np.where(w < 0.0, np.minimum(self._limited_jump(self.box, fc, K, L, x, v, V, c, w), 0.0), 0.0)
+        # the linear term at shear_alpha outside compressions (sec. 11.4): the gate is the
+        # compression switch at SHEAR_GATE's thresholds, computed in the limiter's face loop
+        gate = self.shear_alpha < 1.0 and self.limiter != "none" and self.cL != 0.0
+        if self.limiter == "none":
+            wq = comp
+        else:
+            lj = self._limited_jump(self.box, fc, K, L, x, v, V, c, w, gate)
+            if gate:
+                lj, sw = lj
+            wq = np.where(w < 0.0, np.minimum(lj, 0.0), 0.0)
         self._t["limiter"] += time.perf_counter() - tl
         wQ = comp if self.limit_quadratic is False else wq
+        if gate:
+            wq = wq * (self.shear_alpha + (1.0 - self.shear_alpha) * sw)
         bal = self._balsara(fc, K, L, nrm, v, c, V, x.shape[0]) if self.balsara and dim > 1 \
             else _NO_FACES
         Fv, qa = efg_visc.forces(K, L, nrm, np.ascontiguousarray(fc.area, dtype=float),
@@ -785,13 +836,14 @@ class EFG(Scheme):
         return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom,
                     dp=dp, xi=xi, V=V, merged=merged)
 
-    def _limited_jump(self, box, fc, K, L, x, v, V, c, w):
+    def _limited_jump(self, box, fc, K, L, x, v, V, c, w, with_switch=False):
         """The normal velocity jump across each face left by a limited linear reconstruction
         (:mod:`meshless.hydro.efg.limiter`; docs/methods/efg-hydro.md sec. 11.3): a linear field
         gives 0, a smooth wave O(l^2), a step or a strong compression the full jump."""
         d = box.minimum_image(x[L] - x[K])
         return efg_limiter.limited_jump(K, L, d, fc.area, v, V, c, self.limiter,
-                                        (ETA_CRIT, ETA_FOLD), SHOCK_ON)
+                                        (ETA_CRIT, ETA_FOLD), SHOCK_ON, with_switch,
+                                        self.shear_gate)
 
     def _balsara(self, fc, K, L, nrm, v, c, V, n):
         """Face factor (f_K + f_L)/2 with the Balsara (1995) shear switch per cell,
