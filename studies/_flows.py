@@ -36,6 +36,10 @@ Settings (docs/studies-2d.md, "Settings"; the defaults table: docs/defaults.md):
 ``inviscid``
     the viscosity off (``av=False``) for every scheme that uses one, defaults otherwise (the
     linear acoustics of the acoustic study).
+``shear``
+    efg with ``shear_alpha=0.25`` (its edge viscosity's linear term at a quarter outside
+    compressions, docs/methods/efg-hydro.md sec. 11.4: the setting that meets issue 19's Gresho
+    floors), the defaults for everyone else.
 
 Load from a study file with ``_flows = meshless.study.load_helper(__file__, "_flows")`` (the
 studies are imported by path, so this sibling is too).
@@ -53,7 +57,7 @@ from meshless.study import FAILURES, failure_record, status_text  # noqa: F401 (
 FLOW_SPH = {"kernel": "quintic", "neighbours": 40, "av": {"switch": "mm97", "balsara": True}}
 #: the SPH family's ``classic`` settings (the engine defaults before issue 20)
 CLASSIC_SPH = {"kernel": "cubic", "av": {}}
-SETTINGS = ("default", "classic", "flow", "inviscid")
+SETTINGS = ("default", "classic", "flow", "inviscid", "shear")
 
 
 class Registered(Sequence):
@@ -154,6 +158,8 @@ def run_options(scheme, settings):
         return {}
     if settings == "inviscid":
         return {"av": False} if cls.uses_viscosity else {}
+    if settings == "shear":
+        return {"shear_alpha": 0.25} if "shear_alpha" in getattr(cls, "defaults", {}) else {}
     if cls.adaptive_h and cls.uses_viscosity:
         table = FLOW_SPH if settings == "flow" else CLASSIC_SPH
         return {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}

@@ -26,7 +26,9 @@ Settings: ``default`` (the library defaults, docs/defaults.md: the SPH family wi
 Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the former ``flow``
 settings; mfm and efg their own); the full mode adds ``classic`` (the engine defaults before
 issue 20: constant alpha = 1, cubic, 32) for the Gresho vortex at
-32^2 and 64^2 and the disc at n = 64 to 2 orbits. Schemes that refuse a problem or break down
+32^2 and 64^2 and the disc at n = 64 to 2 orbits; both modes add ``shear`` for efg's Gresho
+(``shear_alpha=0.25``: its edge viscosity's linear term at a quarter outside compressions,
+docs/methods/efg-hydro.md sec. 11.4). Schemes that refuse a problem or break down
 are rows with their status (efg refused the disc until issue 19 cut its cells at the vacuum of
 the box's corners and centre; it now runs and breaks down at 0.43 orbit at n = 32).
 
@@ -59,6 +61,8 @@ ANSWERS = ("e0_noise", "gresho_order")
 _flows = load_helper(__file__, "_flows")
 SCHEMES = _flows.schemes()
 SETTINGS_MAIN, SETTINGS_EXTRA = "default", "classic"
+#: efg with shear_alpha=0.25 (studies/_flows.py), the Gresho rows of issue 19's floors
+SETTINGS_SHEAR = "shear"
 GRESHO_QUICK, GRESHO_FULL = (16, 24, 32), (32, 64, 128)
 #: full-mode sizes of the ``default`` settings
 GRESHO_EXTRA = (32, 64)
@@ -89,6 +93,10 @@ def cases(quick: bool) -> list[dict]:
         for s in SCHEMES:
             out.append({"test": "gresho", "scheme": s, "n": int(n), "t_end": GRESHO_T,
                         "settings": settings})
+    # efg with its linear viscosity term at 0.25 outside compressions (issue 19's Gresho floors)
+    if "efg" in SCHEMES:
+        out += [{"test": "gresho", "scheme": "efg", "n": int(n), "t_end": GRESHO_T,
+                 "settings": SETTINGS_SHEAR} for n in sizes]
     runs = [(SETTINGS_MAIN, n, o) for n, o in (SHEAR_QUICK if quick else SHEAR_FULL)]
     if not quick:
         runs += [(SETTINGS_EXTRA, n, o) for n, o in SHEAR_EXTRA]
@@ -336,7 +344,9 @@ def _figure_gresho(gres, out):
     import matplotlib.pyplot as plt
     if not gres:
         return
-    settings_list = sorted({p["settings"] for p, _ in gres}, key=lambda s: s != SETTINGS_MAIN)
+    # the ``shear`` rows (efg only) are drawn dashed in the default panel, beside efg's own
+    settings_list = sorted({p["settings"] for p, _ in gres} - {SETTINGS_SHEAR},
+                           key=lambda s: s != SETTINGS_MAIN)
     fig, axes = plt.subplots(1, len(settings_list), figsize=(6 * len(settings_list), 4.5),
                              squeeze=False)
     for ax, settings in zip(axes[0], settings_list):
@@ -345,7 +355,14 @@ def _figure_gresho(gres, out):
                          if p["settings"] == settings and p["scheme"] == s)
             pts = [(n, e) for n, e in pts if e is not None]
             if pts:
-                ax.loglog(*zip(*pts), "o-", ms=4, label=s)
+                line, = ax.loglog(*zip(*pts), "o-", ms=4, label=s)
+                extra = sorted((p["n"], _final(r, "l1_vphi")) for p, r in gres
+                               if settings == SETTINGS_MAIN and p["settings"] == SETTINGS_SHEAR
+                               and p["scheme"] == s)
+                extra = [(n, e) for n, e in extra if e is not None]
+                if extra:
+                    ax.loglog(*zip(*extra), "s--", ms=4, color=line.get_color(),
+                              label=f"{s}, shear_alpha=0.25")
         ns = sorted({p["n"] for p, _ in gres if p["settings"] == settings})
         if len(ns) > 1:
             ref = np.array(ns, float)

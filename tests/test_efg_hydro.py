@@ -268,6 +268,47 @@ def test_subzonal_pressures_conserve(dim, n, mass):
     assert np.abs(sim0.state.a - a_on).max() > 1e-6 * np.abs(a_on).max()
 
 
+def test_linear_term_outside_compressions_conserves_and_is_gated():
+    """shear_alpha (docs/methods/efg-hydro.md sec. 11.4): c_L [a_s + (1 - a_s) g_f] on each face,
+    g_f the compression switch at SHEAR_GATE. At a random compressing, shearing 2D state:
+    momentum to round-off and the energy identity (the factor is inside q_f, whose work is the
+    heat); a gate open on every face gives the full term bitwise, a gate shut on every face the
+    constant c_L a_s (to round-off: the factor is applied to the jump, not to c_L), and
+    shear_alpha=0.25 at SHEAR_GATE lies in between (the default, 1, is the full term)."""
+    from meshless.hydro.efg.scheme import SHEAR_ALPHA, SHEAR_GATE
+    assert SHEAR_ALPHA == 1.0 and SHEAR_GATE == (0.1, 0.5)
+    x, box = jittered(2, 14, seed=5)
+    v = 0.3 * np.random.default_rng(1).standard_normal(x.shape)
+
+    def accel(av=None, **kw):
+        prob = uniform_problem(x, box, v=v)
+        prob.u = prob.u * (1.0 + 0.3 * np.random.default_rng(2).random(x.shape[0]))
+        sim = Simulation(prob, scheme=EFG(**kw), **({} if av is None else {"av": av}))
+        rate, scale = sim.rates_at()
+        st = sim.state
+        mom = np.abs((st.m[:, None] * st.a).sum(axis=0)).max() / np.abs(st.m[:, None] * st.a).sum()
+        print(f"{kw} {av}: energy rate {rate:.1e} of {scale:.1e}, momentum {mom:.1e}")
+        assert abs(rate) < 1e-14 * scale and mom < 1e-15
+        return sim, st.a.copy()
+
+    sim, a_def = accel(shear_alpha=0.25)
+    assert sim.scheme.shear_alpha == 0.25 and sim.scheme.shear_gate == SHEAR_GATE
+    sim, a_full = accel()
+    assert sim.scheme.shear_alpha == 1.0
+    _, a_open = accel(shear_alpha=0.25, shear_gate=(-1e9, -1e9 + 1.0))
+    _, a_shut = accel(shear_alpha=0.25, shear_gate=(1e8, 1e9))
+    _, a_const = accel(shear_alpha=1.0, av={"alpha": 0.25, "beta": 2.0})
+    assert np.array_equal(a_open, a_full)
+    assert np.abs(a_shut - a_const).max() < 1e-12 * np.abs(a_const).max()
+    scale = np.abs(a_full).max()
+    assert np.abs(a_def - a_full).max() > 1e-3 * scale
+    assert np.abs(a_def - a_shut).max() > 1e-3 * scale
+    with pytest.raises(ValueError, match=r"shear_alpha=1.5 must be in \[0, 1\]"):
+        Simulation(uniform_problem(x, box), scheme=EFG(shear_alpha=1.5))
+    with pytest.raises(ValueError, match=r"shear_gate=\(0.5, 0.1\) must be two compressions"):
+        Simulation(uniform_problem(x, box), scheme=EFG(shear_gate=(0.5, 0.1)))
+
+
 @pytest.mark.parametrize("dim,n", [(1, 64), (2, 20)])
 def test_subcell_operator_identities(dim, n):
     # S1: the subcells of a cell add up to the cell (internal sides cancel), the rows sum to
@@ -575,29 +616,32 @@ def gresho_l1(n, t_end=1.0, **kw):
 
 
 def test_gresho_16():
-    # issue 19 defaults (limited viscosity with its linear term at 0.25 outside compressions,
-    # subzonal pressures k = 0.3 geometric, shear trigger): measured 0.1334 at 16^2 (0.188 with
-    # the full linear term; issue 9: 0.250)
+    # issue 19 defaults (limited viscosity, subzonal pressures k = 0.3 geometric, shear
+    # trigger): measured 0.188 at 16^2 (issue 9: 0.250); with the linear viscosity term at 0.25
+    # outside compressions (shear_alpha, docs/methods/efg-hydro.md sec. 11.4): 0.1334
     l1 = gresho_l1(16)
     print(f"Gresho 16^2 t=1: L1(v_phi) {l1:.4f}")
-    assert l1 == pytest.approx(0.1334, rel=0.1)
-    assert gresho_l1(16, shear_alpha=1.0) == pytest.approx(0.188, rel=0.1)
+    assert l1 == pytest.approx(0.188, rel=0.1)
+    assert gresho_l1(16, shear_alpha=0.25) == pytest.approx(0.1334, rel=0.1)
 
 
 @pytest.mark.full
 def test_gresho_order_16_24_32():
-    """The issue's floors at the defaults: L1(v_phi) at 32^2 <= 0.087 (ssph's) and order >= 1.0
-    over 16..32. Measured 0.1334 / 0.0930 / 0.0615, order 1.10 (the full linear term,
-    shear_alpha=1: 0.188 / 0.127 / 0.107, order 0.81; hourglass=0: 0.113 / 0.065 / 0.0525,
-    but KH 48^2 breaks down at t = 1.31)."""
+    """The issue's floors (L1(v_phi) at 32^2 <= 0.087, ssph's; order >= 1.0 over 16..32) are met
+    with the linear viscosity term at 0.25 outside compressions (shear_alpha=0.25, sec. 11.4):
+    measured 0.1334 / 0.0930 / 0.0615, order 1.10. The default (the full term, kept for KH
+    128^2, which breaks down at t = 1.33 with 0.25) gives 0.188 / 0.127 / 0.107 (order 0.81),
+    still half issue 9's 0.1995 (order 0.30); hourglass=0 gives 0.113 / 0.065 / 0.0525 but KH
+    48^2 breaks down at t = 1.31."""
     ns = np.array([16, 24, 32])
-    l1 = np.array([gresho_l1(int(n)) for n in ns])
+    l1 = np.array([gresho_l1(int(n), shear_alpha=0.25) for n in ns])
     order = convergence_order(1.0 / ns, l1)
-    full = gresho_l1(32, shear_alpha=1.0)
-    print(f"Gresho t=1 L1(v_phi) default {dict(zip(ns.tolist(), l1.round(4).tolist()))}, order "
-          f"{order:.2f}; shear_alpha=1 at 32^2: {full:.4f}")
+    default = gresho_l1(32)
+    print(f"Gresho t=1 L1(v_phi) shear_alpha=0.25 {dict(zip(ns.tolist(), l1.round(4).tolist()))}, "
+          f"order {order:.2f}; default at 32^2: {default:.4f}")
     assert l1[-1] <= 0.087 and order >= 1.0
-    assert l1[-1] == pytest.approx(0.0615, rel=0.1) and full == pytest.approx(0.107, rel=0.1)
+    assert l1[-1] == pytest.approx(0.0615, rel=0.1) and default == pytest.approx(0.107, rel=0.1)
+    assert default < 0.6 * 0.1995
 
 
 def kh(n, t_end=2.0, **kw):

@@ -57,19 +57,15 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
                "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2327}
 #: break-up time of the disc in orbits (shear.md). efg's is a breakdown (its cells cut at the
-#: vacuum since issue 19; it refused the disc before): u < 0 at the inner edge. With the linear
-#: viscosity term at 0.25 outside compressions (2D default since stop 31) it is round-off
-#: seeded: 0.5074 from the exact start, 0.5507 and 0.4407 from two starts moved by one ulp of
-#: the box (tests/roundoff_audit.py perturb_roundoff, seeds 0, 1), so efg is checked against the
-#: band BREAK_BAND, not the value (it was 0.4429 from every start with the full linear term;
-#: 0.430 before the free-surface defaults of the subzonal reference). mfm's is its Sigma
+#: vacuum since issue 19; it refused the disc before): its ring velocity error crosses 0.01 at
+#: 0.443 orbit, and the run breaks down at 0.54 (u < 0 at the inner edge; so does the run
+#: without the study's sample times, tests/test_efg_free_surface.py). Before the free-surface
+#: defaults of the subzonal reference it broke down first, at 0.430 (0.46 without the samples). mfm's is its Sigma
 #: criterion (its 16-neighbour number density on the sheared lattice, docs/methods/mfm.md),
 #: measured 0.267 after its issue-20 rework, earlier than every SPH variant's, while its ring
 #: velocity error stays below 0.01 to 1 orbit (test_disc_break_up_ssph_mfm)
 MEASURED_BREAK = {"ssph": 0.5634, "ssph-ac": 0.5615, "disph": 0.3614, "ydisph": 0.4452,
-                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.2670, "efg": 0.5074}
-#: a round-off-seeded break-up: (lowest, highest) over the measured starts, widened by 0.09
-BREAK_BAND = {"efg": (0.35, 0.64)}
+                  "ve": 0.6326, "spsph": 0.5857, "mfm": 0.2670, "efg": 0.4429}
 
 
 def check_gresho(scheme):
@@ -93,10 +89,6 @@ def check_disc(scheme):
     print(f"disc {scheme}: status {r['status']}, break-up {r['t_break_orbits']} orbits")
     if want is None:
         assert r["status"] == "unsupported" and r["t_break_orbits"] is None
-        return r
-    if scheme in BREAK_BAND:
-        lo, hi = BREAK_BAND[scheme]
-        assert r["status"] == "failed" and lo < r["t_break_orbits"] < hi
         return r
     assert r["t_break_orbits"] == pytest.approx(want, rel=0.1)
     return r
@@ -164,13 +156,18 @@ def test_noise_study_quick_end_to_end(tmp_path, monkeypatch):
     monkeypatch.setattr(mod, "E0_N", 16)
     monkeypatch.setattr(mod, "SCHEMES", ("ssph", "efg"))
     run = study.run_study(mod, quick=True, workers=1, out=tmp_path, progress=False)
-    assert run.ok and run.computed == 6
+    # 2 sizes x 2 schemes of Gresho, efg's 2 sizes at the ``shear`` settings, 2 discs
+    assert run.ok and run.computed == 8
     out = tmp_path / "noise"
     g = (out / "gresho.md").read_text().splitlines()
     assert g[0] == "| scheme | settings | n | l1_vphi | l1_vphi_particles | e0_mean | status |"
-    assert [ln.split(" | ")[0][2:] for ln in g[2:]] == ["ssph", "efg", "ssph", "efg"]
+    rows = [tuple(c.strip() for c in ln.split("|")[1:4]) for ln in g[2:]]
+    assert sorted(rows) == sorted([(s, st, n) for s, st in (("ssph", "default"), ("efg", "default"),
+                                                             ("efg", "shear")) for n in ("16", "20")])
     o = (out / "gresho_order.md").read_text().splitlines()
-    assert o[0].startswith("| scheme | settings | sizes | order |") and len(o) == 4
+    assert o[0].startswith("| scheme | settings | sizes | order |") and len(o) == 5
+    assert [tuple(c.strip() for c in ln.split("|")[1:3]) for ln in o[2:]] == [
+        ("ssph", "default"), ("efg", "default"), ("efg", "shear")]
     s = (out / "shear.md").read_text().splitlines()
     assert s[0].startswith("| scheme | settings | n | n_particles | orbits_run | t_break_orbits |")
     assert "dispersion(0.1)" in s[0] and "e0_mean(0.3)" in s[0]

@@ -88,11 +88,12 @@ LIMITER_DEFAULT = "vanleer"
 #: the shock switch of the reconstruction: none below a compression -div v l / c of the first
 #: value, full viscosity above the second (linear in between)
 SHOCK_ON = (0.02, 0.1)
-#: the linear term of the edge viscosity outside compressions, as a fraction of c_L, per
-#: dimension (docs/methods/efg-hydro.md sec. 11.4): 2D's 0.25 meets the Gresho floors (L1 0.0615
-#: at 32^2, order 1.10 over 16..32; 1: 0.107, 0.81) and lifts KH 48^2 (M/grid(1) 0.60, was
-#: 0.48); 1D and 3D keep the full term (no flow there measured the trade)
-SHEAR_ALPHA = {1: 1.0, 2: 0.25, 3: 1.0}
+#: the linear term of the edge viscosity outside compressions, as a fraction of c_L
+#: (``shear_alpha``; docs/methods/efg-hydro.md sec. 11.4). The default keeps the full term: 0.25
+#: meets the Gresho floors (L1 0.0615 at 32^2, order 1.10 over 16..32, against 0.107 and 0.81)
+#: and lifts KH 48^2 (M/grid(1) 0.60 against 0.48), but KH 128^2 then breaks down at t = 1.33
+#: (it runs to t = 2 with the full term)
+SHEAR_ALPHA = 1.0
 #: the compression (-div v l / c, the larger of the face's two cells) from which the linear term
 #: returns to full strength: none below the first value, full above the second (linear in
 #: between). Above SHOCK_ON's: the particle noise of a vortex compresses its cells by 0.02-0.1
@@ -328,7 +329,7 @@ def check_support(phi, kappa, n_ngb_equiv, dim, order, limit=MIN_SINGULAR):
 def _shear_settings(alpha, gate, dim):
     """(shear_alpha, shear_gate) from the parameters (None: :data:`SHEAR_ALPHA`,
     :data:`SHEAR_GATE`), checked."""
-    a = SHEAR_ALPHA[dim] if alpha is None else alpha
+    a = SHEAR_ALPHA if alpha is None else alpha
     try:
         a = float(a)
     except (TypeError, ValueError):
@@ -336,14 +337,15 @@ def _shear_settings(alpha, gate, dim):
     if not 0.0 <= a <= 1.0:
         raise ValueError(f"efg shear_alpha={alpha!r} must be in [0, 1]: the fraction of the "
                          f"edge viscosity's linear term kept outside compressions (default "
-                         f"{SHEAR_ALPHA[dim]:g} in {dim}D; 1 = the full term everywhere)")
+                         f"{SHEAR_ALPHA:g}, the full term everywhere; 0.25 meets the Gresho "
+                         f"floors in 2D)")
     g = SHEAR_GATE if gate is None else gate
     try:
         g = (float(g[0]), float(g[1])) if len(g) == 2 else None
     except (TypeError, ValueError):
         g = None
-    if g is None or not 0.0 <= g[0] < g[1]:
-        raise ValueError(f"efg shear_gate={gate!r} must be two compressions 0 <= C0 < C1 "
+    if g is None or not (np.isfinite(g[0]) and np.isfinite(g[1]) and g[0] < g[1]):
+        raise ValueError(f"efg shear_gate={gate!r} must be two compressions C0 < C1 "
                          f"(-div v l / c at which the linear term starts and ends returning to "
                          f"full strength; default {SHEAR_GATE})")
     return a, g
@@ -420,7 +422,8 @@ class EFG(Scheme):
     shear_alpha : float or None
         The fraction of the linear term c_L kept where the flow does not compress (a cell
         compression -div v l / c below ``shear_gate[0]``; full c_L above ``shear_gate[1]``,
-        linear in between; sec. 11.4). None: 0.25 in 2D, 1 in 1D and 3D (``SHEAR_ALPHA``).
+        linear in between; sec. 11.4). None: 1, the full term (``SHEAR_ALPHA``); 0.25 is
+        the measured 2D choice for vortical flows (Gresho), at the price of KH 128^2.
     shear_gate : (C0, C1) or None
         The compressions of that switch (None: ``SHEAR_GATE`` = (0.1, 0.5)).
     grow : bool
