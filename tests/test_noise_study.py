@@ -140,6 +140,27 @@ def test_gresho_every_scheme(scheme):
     check_gresho(scheme)
 
 
+@pytest.mark.full
+def test_gresho_efg_shear_settings_meet_the_issue_19_floors():
+    """The study's ``shear`` rows: efg with its linear viscosity term at 0.25 outside
+    compressions (docs/methods/efg-hydro.md sec. 11.4). Issue 19's floors, L1(v_phi) at 32^2
+    <= 0.087 (ssph's) and order >= 1.0 over 16..32: measured 0.1516 / 0.09715 / 0.05743, order
+    1.38; from two starts moved by one ulp of the box 0.1480 / 0.09715-0.1042 / 0.05743-0.05744,
+    order 1.33-1.34 (the bands below hold all three). The default settings' efg row stays at
+    MEASURED_L1 (order 0.785)."""
+    mod = _study()
+    runs = [mod.run_case({"test": "gresho", "scheme": "efg", "n": n, "t_end": 1.0,
+                          "settings": "shear"}) for n in SIZES]
+    l1 = [r["l1_vphi"][-1] for r in runs]
+    order = mod.fit_order(SIZES, l1)
+    print(f"Gresho efg shear settings: L1 {['%.4g' % x for x in l1]}, order {order:.3f}")
+    assert all(r["status"] == "ok" and r["options"] == {"shear_alpha": 0.25} for r in runs)
+    assert l1[-1] <= 0.087 and order >= 1.0
+    for got, want in zip(l1, (0.1516, 0.09715, 0.05743)):
+        assert got == pytest.approx(want, rel=0.1)
+    assert order == pytest.approx(1.38, abs=0.1)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", sorted(set(MEASURED_BREAK) - {"ssph", "mfm"}))
 def test_disc_every_scheme(scheme):
