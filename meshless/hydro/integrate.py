@@ -625,10 +625,12 @@ class Simulation:
         n, dim = st.x.shape
         akind, aprm, ext = self._accel_args(st.x, self.t)
         dti = np.empty(n)
-        _stages.finish(np.zeros((n, dim)), np.zeros(n), st.m, st.x, self.t, _external.NONE,
-                       aprm, ext, st.fixed, np.zeros(n), np.zeros((0, n)), self.cfl,
-                       np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(vsig, dtype=float),
-                       np.empty((n, dim)), np.empty(n), dti)
+        with threads_for(n):            # one thread below PARALLEL_MIN, as the stages elsewhere
+            _stages.finish(np.zeros((n, dim)), np.zeros(n), st.m, st.x, self.t, _external.NONE,
+                           aprm, ext, st.fixed, np.zeros(n), np.zeros((0, n)), self.cfl,
+                           np.ascontiguousarray(h, dtype=float),
+                           np.ascontiguousarray(vsig, dtype=float),
+                           np.empty((n, dim)), np.empty(n), dti)
         self.dt_next, self.dt_limiter = _stages.next_dt(dti, st.fixed)
         self.vsig = vsig
 

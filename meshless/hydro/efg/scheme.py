@@ -326,7 +326,7 @@ def check_support(phi, kappa, n_ngb_equiv, dim, order, limit=MIN_SINGULAR):
     return s
 
 
-def _shear_settings(alpha, gate, dim):
+def _shear_settings(alpha, gate):
     """(shear_alpha, shear_gate) from the parameters (None: :data:`SHEAR_ALPHA`,
     :data:`SHEAR_GATE`), checked."""
     a = SHEAR_ALPHA if alpha is None else alpha
@@ -588,7 +588,7 @@ class EFG(Scheme):
         m = np.asarray(sim.state.m, float)
         self._mass_contrast = bool(m.max() > 1.5 * m.min())
         self.limit_quadratic = bool(p["limit_quadratic"])
-        self.shear_alpha, self.shear_gate = _shear_settings(p["shear_alpha"], p["shear_gate"], dim)
+        self.shear_alpha, self.shear_gate = _shear_settings(p["shear_alpha"], p["shear_gate"])
         if not isinstance(p["grow"], (bool, np.bool_)):
             raise ValueError(f"efg grow={p['grow']!r} must be True or False (dilate the MLS "
                              "supports at face points no support covers)")
