@@ -91,8 +91,8 @@ SHOCK_ON = (0.02, 0.1)
 #: the linear term of the edge viscosity outside compressions, as a fraction of c_L
 #: (``shear_alpha``; docs/methods/efg-hydro.md sec. 11.4). The default keeps the full term: 0.25
 #: meets the Gresho floors (L1 0.0615 at 32^2, order 1.10 over 16..32, against 0.107 and 0.81)
-#: and lifts KH 48^2 (M/grid(1) 0.60 against 0.48), but KH 128^2 then breaks down at t = 1.33
-#: (it runs to t = 2 with the full term)
+#: and lifts KH 48^2 (M/grid(1) 0.60 against 0.48), but KH 128^2 then breaks down earlier, at
+#: t = 1.33 (the full term: at t = 1.65)
 SHEAR_ALPHA = 1.0
 #: the compression (-div v l / c, the larger of the face's two cells) from which the linear term
 #: returns to full strength: none below the first value, full above the second (linear in
