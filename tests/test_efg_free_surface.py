@@ -344,7 +344,11 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     # threshold at 0.443; with the geometric subzonal reference, before the free-surface
     # defaults, the breakdown came first, at 0.46 here and 0.43 in the study; ssph breaks up
     # at 0.56): a particle of the inner edge reaches V < 0 or u < 0.
-    # It moves with the time-step sequence, so the band is the one every measured run falls in.
+    # The breakdown time is round-off seeded: 0.54 on the machine of stop 30, 0.7725 on stop
+    # 31's (the same commit, other library builds), 0.719 and 0.632 from two starts moved by one
+    # ulp of the box (tests/roundoff_audit.py perturb_roundoff, seeds 0, 1). What is robust, and
+    # pinned: the run breaks down, within the orbit and not before 0.3 of it (the ring error
+    # stays below the threshold to 0.4).
     prob = problems.get("shear", n=32, orbits=1.0)
     P = prob.params["orbit"]
     sch = EFG()
@@ -354,7 +358,7 @@ def test_keplerian_disc_runs_with_cut_cells_and_breaks_down():
     r = np.hypot(*(sch._ops.x[err.value.particle] - prob.box.lo - 0.5 * prob.box.length))
     print(f"disc efg n=32: breakdown at {orbit:.4f} orbits, particle at r = {r:.3f}")
     assert sch.free_surface
-    assert 0.4 < orbit < 0.6
+    assert 0.3 < orbit < 1.0
 
 
 def test_free_surface_defaults_are_the_relaxed_evolved_reference():
