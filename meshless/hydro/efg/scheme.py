@@ -49,7 +49,8 @@ from meshless import kernels as _kernels
 from meshless import mls
 
 from meshless.hydro.efg import cells as efg_cells, edge_viscosity as efg_visc, \
-    limiter as efg_limiter, mass as efg_mass, subcells as efg_subcells
+    limiter as efg_limiter, mass as efg_mass, subcells as efg_subcells, \
+    volume_coupling as efg_vcoup
 from meshless.errors import Breakdown
 from meshless.geometry import Box
 from meshless.hydro.pairkernels import threads_for
@@ -190,6 +191,7 @@ class Operators:
         self.BT = tuple(b.T for b in self.B)                 # CSC views, no copies
         self.absBT = tuple(abs(b).T for b in self.B) if mass in efg_mass.ITERATIVE else None
         self.vol = self.faces.volume
+        self.vgrad = None            # the geometric-volume derivatives, on demand (volume_coupling)
         # per-particle maxima over the adjacent faces (signal speeds): sorted incidence
         inc = np.concatenate([self.faces.owner, self.faces.neigh])
         self._inc_order = np.argsort(inc, kind="stable")
@@ -452,6 +454,12 @@ class EFG(Scheme):
         built from its own nodes, and a point on the cells of two materials takes their mean.
         None (default): one material; "density": two, split by the initial density; or one
         label per particle (kept by a restart).
+    volume_coupling : float
+        Stiffness k of the pressure on the cells' geometric volumes
+        (:mod:`~meshless.hydro.efg.volume_coupling`, docs/methods/efg-hydro.md sec. 11.5):
+        q_K = k rho c^2 (V_K - W_K) / W_K, W_K the cell volume scaled by its t = 0 ratio to V,
+        acting through d|Omega_K|/dx (momentum and energy exact). 0 (the default) switches it
+        off; ``frame="updated"`` only.
     """
 
     name = "efg"
@@ -471,7 +479,7 @@ class EFG(Scheme):
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
                 "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
                 "limiter": None, "limit_quadratic": True, "shear_alpha": None, "shear_gate": None,
-                "grow": False, "free_surface": None, "materials": None}
+                "grow": False, "free_surface": None, "materials": None, "volume_coupling": 0.0}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -603,6 +611,15 @@ class EFG(Scheme):
             raise ValueError(f"efg: the viscosity switch {sim.av.switch!r} is not implemented for "
                              "the edge viscosity; use av=None (c_L = alpha, c_Q = beta) or "
                              "{'balsara': True}")
+        vk = p["volume_coupling"]
+        if not (isinstance(vk, (int, float, np.floating)) and not isinstance(vk, bool)
+                and np.isfinite(vk) and vk >= 0):
+            raise ValueError(f"efg volume_coupling={vk!r} must be a number >= 0 (the stiffness k "
+                             "of the geometric-volume pressure; 0 off, about 0.3-1 on)")
+        if vk > 0 and frame != "updated":
+            raise ValueError(f"efg volume_coupling={vk!r} needs frame='updated' (the total frame "
+                             "keeps the t = 0 cells, whose volumes do not follow the particles)")
+        self.volume_k = float(vk)
         self.history = []
         self.timers = {}
 
@@ -655,6 +672,9 @@ class EFG(Scheme):
                 ex["efg_xi"] = np.zeros_like(st.x)
                 # the initial arrangement is the reference of the subzonal strains: xi = 0 at t = 0
                 ex["efg_xi_ref"] = ops.sub.offset.copy()
+            if self.volume_k > 0:
+                # the initial cells are the reference of the geometric volumes (G1)
+                ex["efg_vratio"] = st.V / ops.vol
             self.sigma_min = check_support(ops.phi, self.kappa, self.default_equiv(), self.dim,
                                            self.order, float(self.params["min_singular"]))
             if self.rebuild_every != 0:
@@ -670,6 +690,10 @@ class EFG(Scheme):
         if self.hourglass > 0 and "efg_xi" not in ex:
             raise ValueError("efg restart: the checkpoint has no hourglass state (efg_xi); it was "
                              "written with hourglass=0: restart with hourglass=0")
+        if self.volume_k > 0 and "efg_vratio" not in ex:
+            raise ValueError("efg restart: the checkpoint has no geometric-volume reference "
+                             "(efg_vratio); it was written with volume_coupling=0: restart with "
+                             "volume_coupling=0")
         if self.mass in efg_mass.ILU_METHODS and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
 
@@ -831,6 +855,12 @@ class EFG(Scheme):
                                  np.ascontiguousarray(wq, dtype=float), self.cQ, self.cL,
                                  np.ascontiguousarray(bal, dtype=float), x.shape[0])
         Ftot = g + Fv
+        vq = None
+        if self.volume_k > 0:
+            tg = time.perf_counter()
+            Fg, vq = self._geometric_pressure(sim, ops, x, rho, c, V)
+            Ftot = Ftot + Fg
+            self._t["hourglass"] += time.perf_counter() - tg
         if acc is not None:
             Ftot = Ftot + m[:, None] * acc
         if self.fixed.any():
@@ -842,7 +872,24 @@ class EFG(Scheme):
         self._t["solve"] += t2 - t1
         self._acc_stats(sf, "forces")
         return dict(F=Ftot, P=P, rho=rho, c=c, qa=qa, nrm=nrm, cof=cof, comp=comp, mom=mom,
-                    dp=dp, xi=xi, V=V, merged=merged)
+                    dp=dp, xi=xi, V=V, merged=merged, vq=vq)
+
+    def _geometric_pressure(self, sim, ops, x, rho, c, V):
+        """(F, q r) of the geometric-volume pressure (volume_coupling.py, G1-G3) at x: the
+        cells' volumes and face derivatives of the operators, linearised from their build
+        positions when they are frozen."""
+        if ops.vgrad is None:
+            ops.vgrad = efg_vcoup.face_gradients(ops.faces, ops.x, self.box)
+        eKL, eLK = ops.vgrad
+        K, L = ops.faces.owner, ops.faces.neigh
+        n = x.shape[0]
+        G = ops.vol + efg_vcoup.volume_change(K, L, eKL, eLK, self.box.minimum_image(x - ops.x), n)
+        r = sim.state.extra["efg_vratio"]
+        q = efg_vcoup.pressures(self.volume_k, rho, c, V, r * G)
+        qr = q * r
+        if self.fixed.any():
+            qr = np.where(self.fixed, 0.0, qr)
+        return efg_vcoup.forces(K, L, eKL, eLK, qr, n), qr
 
     def _limited_jump(self, box, fc, K, L, x, v, V, c, w, with_switch=False):
         """The normal velocity jump across each face left by a limited linear reconstruction
@@ -901,6 +948,10 @@ class EFG(Scheme):
         # the viscous work q_f A_f w_f (<= 0 when compressing), half to each side as heat
         heat = efg_visc.heating(K, L, ev["nrm"], ev["qa"], np.ascontiguousarray(vb, dtype=float), n)
         dU = -ev["P"] * D + heat
+        if ev["vq"] is not None:
+            # the work of the geometric-volume pressure is heat (G3)
+            eKL, eLK = ops.vgrad
+            dU = dU - ev["vq"] * efg_vcoup.volume_change(K, L, eKL, eLK, vb, n)
         dxi = None
         th = time.perf_counter()
         if self.hourglass > 0:
