@@ -157,6 +157,20 @@ def efg_gresho64(frame):
     return {"l1_vphi": prob.measure(res.state, 1.0)["l1_vphi"]}
 
 
+def efg_kh128(cfl):
+    from meshless import hydro, problems
+    from meshless.problems import kh as kh_problem
+    prob = problems.get("kh", n=128)
+    try:
+        res = hydro.run(prob, scheme="efg", cfl=cfl, t_end=2.0, snapshots=(0.5, 1.0, 1.5, 2.0),
+                        progress=False)
+    except ValueError as exc:
+        return {"failed": True, "t_fail": getattr(exc, "t", None)}
+    ref = kh_problem.grid_reference(192, compute=False)
+    return {f"M/grid({t})": prob.metrics["mode"](prob, st, t)["M"]
+            / float(np.interp(t, ref["t"], ref["M"])) for t, st in res.snapshots}
+
+
 def sod(scheme, n=800):
     from meshless import hydro, problems
     prob = problems.get("sod", n=n)
@@ -210,6 +224,8 @@ CASES["square48-ssph"] = ("full", "test_mfm.py::test_square_against_ssph[48]", s
 CASES["noh2d-efg"] = ("full", "test_noh.py::test_noh_2d_cylindrical[efg]", noh2d, ("efg",))
 for _s in ("mfm", "spsph", "ssph-ac", "ve", "ydisph", "efg"):
     CASES[f"kh128-{_s}"] = ("full", f"test_kh_study.py::test_kh_128_every_scheme_pinned[{_s}]", kh, (_s, 128))
+CASES["efg-kh128-cfl0.15"] = ("full", "test_efg_hydro.py::test_kh_128_runs_to_t2_at_half_the_courant_factor",
+                               efg_kh128, (0.15,))
 #: the cases issue 21's CI budget moved from slow to full (tests/tiers.py); the records of
 #: docs/audit/roundoff-2026-12-20.jsonl keep the tier they were measured in
 MOVED_TO_FULL = {"kh48-efg", "kh48-ydisph", "surface-disph", "surface-spsph",
