@@ -157,13 +157,13 @@ def efg_gresho64(frame):
     return {"l1_vphi": prob.measure(res.state, 1.0)["l1_vphi"]}
 
 
-def efg_kh128(cfl):
+def efg_kh128(cfl, **kw):
     from meshless import hydro, problems
     from meshless.problems import kh as kh_problem
     prob = problems.get("kh", n=128)
     try:
         res = hydro.run(prob, scheme="efg", cfl=cfl, t_end=2.0, snapshots=(0.5, 1.0, 1.5, 2.0),
-                        progress=False)
+                        progress=False, **kw)
     except ValueError as exc:
         return {"failed": True, "t_fail": getattr(exc, "t", None)}
     ref = kh_problem.grid_reference(192, compute=False)
@@ -226,6 +226,8 @@ for _s in ("mfm", "spsph", "ssph-ac", "ve", "ydisph", "efg"):
     CASES[f"kh128-{_s}"] = ("full", f"test_kh_study.py::test_kh_128_every_scheme_pinned[{_s}]", kh, (_s, 128))
 CASES["efg-kh128-cfl0.15"] = ("full", "test_efg_hydro.py::test_kh_128_runs_to_t2_at_half_the_courant_factor",
                                efg_kh128, (0.15,))
+CASES["efg-kh128-vc0.1"] = ("full", "test_efg_volume_coupling.py::test_kh_128_runs_to_t2_with_the_coupling",
+                            lambda: efg_kh128(0.3, volume_coupling=0.1), ())
 #: the cases issue 21's CI budget moved from slow to full (tests/tiers.py); the records of
 #: docs/audit/roundoff-2026-12-20.jsonl keep the tier they were measured in
 MOVED_TO_FULL = {"kh48-efg", "kh48-ydisph", "surface-disph", "surface-spsph",

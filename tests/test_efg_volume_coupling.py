@@ -118,3 +118,75 @@ def test_coupling_errors_name_the_value_and_the_fix(tmp_path):
     with pytest.raises(ValueError, match="restart with volume_coupling=0"):
         hydro.run(prob, scheme="efg", volume_coupling=1.0, progress=False, t_end=0.01,
                   restart=str(ck))
+
+
+# ---------------------------------------------------------------------------- flows (sec. 11.5)
+def gresho(n, **kw):
+    from meshless.problems import gresho as gresho_problem
+    from meshless.study import load_study
+    prob = problems.get("gresho", n=n)
+    res = hydro.run(prob, scheme="efg", t_end=1.0, progress=False, **kw)
+    rr, _ = gresho_problem.polar(res.state.x, prob.box)
+    e0 = load_study("noise").e0_stats(res.state.x, prob.box, rr < 0.4)[0]
+    return prob.measure(res.state, 1.0)["l1_vphi"], float(e0)
+
+
+def test_gresho_16_with_the_coupling():
+    # measured 2026-12-21: 0.196 (k = 0.1), 0.142 (k = 0.1 and shear_alpha=0.25); the default
+    # (k = 0) is test_efg_hydro.py::test_gresho_16's 0.188
+    l1, _ = gresho(16, volume_coupling=0.1)
+    l1s, _ = gresho(16, volume_coupling=0.1, shear_alpha=0.25)
+    print(f"Gresho 16^2 L1(v_phi): k = 0.1 {l1:.4f}, with shear_alpha=0.25 {l1s:.4f}")
+    assert l1 == pytest.approx(0.196, rel=0.1) and l1s == pytest.approx(0.142, rel=0.1)
+
+
+@pytest.mark.full
+def test_gresho_floors_with_the_coupling_and_the_shear_switch():
+    """Issue 19's Gresho floors (L1 at 32^2 <= 0.087, order >= 1.0 over 16..32) with
+    volume_coupling=0.1 and shear_alpha=0.25 (measured 0.142 / 0.0985 / 0.0653, order 1.12;
+    E0 0.116), the setting under which KH 128^2 is measured too (sec. 11.5)."""
+    from meshless.metrics import convergence_order
+    ns = np.array([16, 24, 32])
+    res = [gresho(int(n), volume_coupling=0.1, shear_alpha=0.25) for n in ns]
+    l1 = np.array([r[0] for r in res])
+    order = convergence_order(1.0 / ns, l1)
+    print(f"Gresho L1 {l1.round(4).tolist()}, order {order:.2f}, E0(32) {res[-1][1]:.3f}")
+    assert l1[-1] <= 0.087 and order >= 1.0
+    assert l1[-1] == pytest.approx(0.0653, rel=0.1)
+
+
+@pytest.mark.full
+def test_the_coupling_lowers_the_vortex_noise():
+    """E0 within r < 0.4 of the Gresho vortex at 32^2, t = 1 (the noise study's measure): 0.227
+    at the default, 0.115 at k = 0.1, 0.031 at k = 1 (the SPH family: 0.027-0.030), while L1
+    rises (0.107, 0.118, 0.283): the trade of sec. 11.5."""
+    l1_0, e0_0 = gresho(32)
+    l1_1, e0_1 = gresho(32, volume_coupling=0.1)
+    l1_k, e0_k = gresho(32, volume_coupling=1.0)
+    print(f"Gresho 32^2 E0 / L1: k = 0 {e0_0:.3f} / {l1_0:.3f}, 0.1 {e0_1:.3f} / {l1_1:.3f}, "
+          f"1 {e0_k:.3f} / {l1_k:.3f}")
+    assert e0_k < 0.04 and e0_k < 0.2 * e0_0 and e0_1 < 0.7 * e0_0
+    assert l1_k > l1_1 > l1_0
+
+
+@pytest.mark.full
+def test_kh_128_runs_to_t2_with_the_coupling():
+    """Issue 19's KH 128^2 to t = 2 at the default Courant factor (0.3), with volume_coupling=0.1
+    (sec. 11.5; the default k = 0 breaks down at t = 1.569): measured 2026-12-21, one core,
+    21 min, 1873 steps, M/grid (192^2 pyro) 0.952 / 0.823 / 0.672 / 0.594 at t = 0.5 / 1 /
+    1.5 / 2. The survival is one trajectory (tests/roundoff_audit.py efg-kh128-vc0.1 moves the
+    start by one ulp)."""
+    from meshless.problems import kh as kh_problem
+    prob = problems.get("kh", n=128)
+    res = hydro.run(prob, scheme="efg", volume_coupling=0.1, t_end=2.0,
+                    snapshots=(0.5, 1.0, 1.5, 2.0), progress=False)
+    ref = kh_problem.grid_reference(192, compute=False)
+    ratio = {t: prob.metrics["mode"](prob, st, t)["M"] / float(np.interp(t, ref["t"], ref["M"]))
+             for t, st in res.snapshots}
+    E = res.log["energy"]
+    dE = float(np.abs(E - E[0]).max() / E[0])
+    print(f"KH 128^2 efg volume_coupling=0.1: t = {res.t}, {res.steps} steps, M/grid {ratio}, "
+          f"|dE|/E {dE:.1e}")
+    assert res.t == pytest.approx(2.0) and dE < 1e-11
+    assert abs(ratio[1.0] - 1.0) < 0.2
+    assert ratio[1.0] == pytest.approx(0.823, abs=0.03) and ratio[0.5] == pytest.approx(0.952, abs=0.03)

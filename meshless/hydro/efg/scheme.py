@@ -459,7 +459,8 @@ class EFG(Scheme):
         (:mod:`~meshless.hydro.efg.volume_coupling`, docs/methods/efg-hydro.md sec. 11.5):
         q_K = k rho c^2 (V_K - W_K) / W_K, W_K the cell volume scaled by its t = 0 ratio to V,
         acting through d|Omega_K|/dx (momentum and energy exact). 0 (the default) switches it
-        off; ``frame="updated"`` only.
+        off; ``frame="updated"`` only. 0.1 carries KH 128^2 to t = 2 at the default cfl and
+        halves the Gresho E0 (1 brings E0 to SPH's level, at the price of the vortex's L1).
     """
 
     name = "efg"
@@ -615,7 +616,7 @@ class EFG(Scheme):
         if not (isinstance(vk, (int, float, np.floating)) and not isinstance(vk, bool)
                 and np.isfinite(vk) and vk >= 0):
             raise ValueError(f"efg volume_coupling={vk!r} must be a number >= 0 (the stiffness k "
-                             "of the geometric-volume pressure; 0 off, about 0.3-1 on)")
+                             "of the geometric-volume pressure; 0 off, 0.1 the measured 2D setting)")
         if vk > 0 and frame != "updated":
             raise ValueError(f"efg volume_coupling={vk!r} needs frame='updated' (the total frame "
                              "keeps the t = 0 cells, whose volumes do not follow the particles)")
