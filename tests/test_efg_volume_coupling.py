@@ -97,12 +97,14 @@ def test_coupling_exerts_no_force_at_rest_and_keeps_a_moving_contact_exact():
 def test_coupling_conserves_energy_over_a_sod_run_in_both_frames():
     # the fully discrete RK2-average identity (sec. 3) holds with the term on: every evaluation
     # (1D default) and in frozen windows (the linearised G of volume_coupling.py)
-    for kw in ({}, {"rebuild_every": 5}):
-        res, _ = run_efg(problems.get("sod", n=200), volume_coupling=1.0, t_end=0.1, **kw)
+    # (issue 19's must-show: mass="lu" over 600 Sod steps to 1e-13, with the new term on)
+    runs = ((400, {"t_end": 0.3, "max_steps": 600}), (200, {"rebuild_every": 5, "t_end": 0.1}))
+    for n, kw in runs:
+        res, _ = run_efg(problems.get("sod", n=n), volume_coupling=1.0, mass="lu", **kw)
         E = res.log["energy"]
         err = np.abs(E - E[0]).max() / E[0]
-        print(f"Sod n=200 {kw}: {res.steps} steps, max |E - E0| / E0 = {err:.1e}")
-        assert res.steps > 50 and err < 1e-13
+        print(f"Sod n={n} {kw}: {res.steps} steps, max |E - E0| / E0 = {err:.1e}")
+        assert res.steps >= (600 if n == 400 else 50) and err < 1e-13
 
 
 def test_coupling_errors_name_the_value_and_the_fix(tmp_path):
