@@ -641,7 +641,8 @@ def test_a_step_that_still_breaks_down_is_refused_with_the_start_state():
 @pytest.mark.parametrize("dim,kw", [(1, {}), (1, {"mass": "cg-ilu", "ilu_every": 3}),
                                     (2, {"rebuild_every": 4}), (2, {"frame": "total", "mass": "lu"}),
                                     (2, {"rebuild_every": 0, "mass": "cg-ilu", "ilu_every": 3}),
-                                    (2, {"rebuild_every": 0, "mass": "ilu", "ilu_every": 3})])
+                                    (2, {"rebuild_every": 0, "mass": "ilu", "ilu_every": 3}),
+                                    (2, {"rebuild_every": 4, "volume_coupling": 0.1})])
 def test_restart_is_bitwise(tmp_path, dim, kw):
     prob = (lambda: problems.get("sod", n=40)) if dim == 1 else \
         (lambda: problems.get("sod", dim=2, n=24, n_cross=8))
