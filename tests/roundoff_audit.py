@@ -228,6 +228,8 @@ CASES["efg-kh128-cfl0.15"] = ("full", "test_efg_hydro.py::test_kh_128_runs_to_t2
                                efg_kh128, (0.15,))
 CASES["efg-kh128-vc0.1"] = ("full", "test_efg_volume_coupling.py::test_kh_128_runs_to_t2_with_the_coupling",
                             lambda: efg_kh128(0.3, volume_coupling=0.1), ())
+CASES["efg-kh128-vc0.1-shear0.25"] = ("full", "test_efg_volume_coupling.py::test_kh_128_runs_to_t2_with_the_coupling",
+                                      lambda: efg_kh128(0.3, volume_coupling=0.1, shear_alpha=0.25), ())
 #: the cases issue 21's CI budget moved from slow to full (tests/tiers.py); the records of
 #: docs/audit/roundoff-2026-12-20.jsonl keep the tier they were measured in
 MOVED_TO_FULL = {"kh48-efg", "kh48-ydisph", "surface-disph", "surface-spsph",

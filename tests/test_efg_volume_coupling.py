@@ -172,23 +172,28 @@ def test_the_coupling_lowers_the_vortex_noise():
 
 
 @pytest.mark.full
-def test_kh_128_runs_to_t2_with_the_coupling():
-    """Issue 19's KH 128^2 to t = 2 at the default Courant factor (0.3), with volume_coupling=0.1
-    (sec. 11.5; the default k = 0 breaks down at t = 1.569): measured 2026-12-21, one core,
-    21 min, 1873 steps, M/grid (192^2 pyro) 0.952 / 0.823 / 0.672 / 0.594 at t = 0.5 / 1 /
-    1.5 / 2. The survival is one trajectory (tests/roundoff_audit.py efg-kh128-vc0.1 moves the
-    start by one ulp)."""
+@pytest.mark.parametrize("kw,expected", [
+    ({"volume_coupling": 0.1}, (0.952, 0.823)),
+    ({"volume_coupling": 0.1, "shear_alpha": 0.25}, (0.972, 0.869))])
+def test_kh_128_runs_to_t2_with_the_coupling(kw, expected):
+    """Issue 19's KH 128^2 to t = 2 at the default Courant factor (0.3), with
+    volume_coupling=0.1 (sec. 11.5; the default k = 0 breaks down at t = 1.569, shear_alpha=0.25
+    alone at 1.145). Measured 2026-12-21, one core, 21 / 32 min, 1873 / 1982 steps, M/grid
+    (192^2 pyro) at t = 0.5 / 1 / 1.5 / 2: 0.952 / 0.823 / 0.672 / 0.594 (k = 0.1), 0.972 /
+    0.869 / 0.740 / 0.696 (with shear_alpha=0.25, the setting that also meets the Gresho
+    floors). Round-off audit (tests/roundoff_audit.py efg-kh128-vc0.1*, one-ulp starts): k = 0.1
+    survives from seeds 0 and 1, M(1) moved by 9e-7, M(2) by 0.8% (docs/testing.md)."""
     from meshless.problems import kh as kh_problem
     prob = problems.get("kh", n=128)
-    res = hydro.run(prob, scheme="efg", volume_coupling=0.1, t_end=2.0,
-                    snapshots=(0.5, 1.0, 1.5, 2.0), progress=False)
+    res = hydro.run(prob, scheme="efg", t_end=2.0, snapshots=(0.5, 1.0, 1.5, 2.0),
+                    progress=False, **kw)
     ref = kh_problem.grid_reference(192, compute=False)
     ratio = {t: prob.metrics["mode"](prob, st, t)["M"] / float(np.interp(t, ref["t"], ref["M"]))
              for t, st in res.snapshots}
     E = res.log["energy"]
     dE = float(np.abs(E - E[0]).max() / E[0])
-    print(f"KH 128^2 efg volume_coupling=0.1: t = {res.t}, {res.steps} steps, M/grid {ratio}, "
-          f"|dE|/E {dE:.1e}")
+    print(f"KH 128^2 efg {kw}: t = {res.t}, {res.steps} steps, M/grid {ratio}, |dE|/E {dE:.1e}")
     assert res.t == pytest.approx(2.0) and dE < 1e-11
     assert abs(ratio[1.0] - 1.0) < 0.2
-    assert ratio[1.0] == pytest.approx(0.823, abs=0.03) and ratio[0.5] == pytest.approx(0.952, abs=0.03)
+    assert ratio[0.5] == pytest.approx(expected[0], abs=0.03)
+    assert ratio[1.0] == pytest.approx(expected[1], abs=0.03)
