@@ -93,7 +93,8 @@ SHOCK_ON = (0.02, 0.1)
 #: (``shear_alpha``; docs/methods/efg-hydro.md sec. 11.4). The default keeps the full term: 0.25
 #: meets the Gresho floors (L1 0.0615 at 32^2, order 1.10 over 16..32, against 0.107 and 0.81)
 #: and lifts KH 48^2 (M/grid(1) 0.60 against 0.48), but KH 128^2 then breaks down earlier, at
-#: t = 1.33 (the full term: at t = 1.65)
+#: t = 1.33 (the full term: at t = 1.65); with volume_coupling=0.1 as well it runs to t = 2
+#: (M/grid(1) 0.869; docs/methods/efg-hydro.md sec. 11.5)
 SHEAR_ALPHA = 1.0
 #: the compression (-div v l / c, the larger of the face's two cells) from which the linear term
 #: returns to full strength: none below the first value, full above the second (linear in
@@ -430,7 +431,8 @@ class EFG(Scheme):
         The fraction of the linear term c_L kept where the flow does not compress (a cell
         compression -div v l / c below ``shear_gate[0]``; full c_L above ``shear_gate[1]``,
         linear in between; sec. 11.4). None: 1, the full term (``SHEAR_ALPHA``); 0.25 is
-        the measured 2D choice for vortical flows (Gresho), at the price of KH 128^2.
+        the measured 2D choice for vortical flows (Gresho); alone it costs KH 128^2 its
+        t = 2, which ``volume_coupling=0.1`` restores (sec. 11.5).
     shear_gate : (C0, C1) or None
         The compressions of that switch (None: ``SHEAR_GATE`` = (0.1, 0.5)).
     grow : bool
