@@ -717,6 +717,22 @@ def test_kh_48_runs_and_needs_the_subzonal_pressures():
         kh(48, hourglass=0)
 
 
+def kh128_to_t2(**kw):
+    """KH McNally 128^2 by efg to t = 2: (result, M / M of the 192^2 pyro grid at t = 0.5, 1,
+    1.5, 2 by time, max |E - E0| / E0), printed."""
+    from meshless.problems import kh as kh_problem
+    prob = problems.get("kh", n=128)
+    res = hydro.run(prob, scheme="efg", t_end=2.0, snapshots=(0.5, 1.0, 1.5, 2.0),
+                    progress=False, **kw)
+    ref = kh_problem.grid_reference(192, compute=False)
+    ratio = {t: prob.metrics["mode"](prob, st, t)["M"] / float(np.interp(t, ref["t"], ref["M"]))
+             for t, st in res.snapshots}
+    E = res.log["energy"]
+    dE = float(np.abs(E - E[0]).max() / E[0])
+    print(f"KH 128^2 efg {kw}: t = {res.t}, {res.steps} steps, M/grid {ratio}, |dE|/E {dE:.1e}")
+    return res, ratio, dE
+
+
 @pytest.mark.full
 def test_kh_128_runs_to_t2_at_half_the_courant_factor():
     """Issue 19's KH 128^2 to t = 2 (docs/methods/efg-hydro.md sec. 10). At the default cfl
@@ -727,16 +743,7 @@ def test_kh_128_runs_to_t2_at_half_the_courant_factor():
     down at t = 1.787, so the margin is not measured to be wide. One trajectory:
     whether the survival holds from starts moved at round-off is not measured (the M values
     before t = 1.5 are not round-off seeded)."""
-    from meshless.problems import kh as kh_problem
-    prob = problems.get("kh", n=128)
-    res = hydro.run(prob, scheme="efg", cfl=0.15, t_end=2.0, snapshots=(0.5, 1.0, 1.5, 2.0),
-                    progress=False)
-    ref = kh_problem.grid_reference(192, compute=False)
-    ratio = {t: prob.metrics["mode"](prob, st, t)["M"] / float(np.interp(t, ref["t"], ref["M"]))
-             for t, st in res.snapshots}
-    E = res.log["energy"]
-    dE = float(np.abs(E - E[0]).max() / E[0])
-    print(f"KH 128^2 efg cfl 0.15: t = {res.t}, {res.steps} steps, M/grid {ratio}, |dE|/E {dE:.1e}")
+    res, ratio, dE = kh128_to_t2(cfl=0.15)
     assert res.t == pytest.approx(2.0) and dE < 1e-11            # measured 3.7e-13
     assert abs(ratio[1.0] - 1.0) < 0.2                      # the issue's floor (measured 0.828)
     assert ratio[1.0] == pytest.approx(0.828, abs=0.03) and ratio[0.5] == pytest.approx(0.949, abs=0.03)

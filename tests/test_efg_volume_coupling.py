@@ -8,7 +8,7 @@ from meshless import hydro, problems
 from meshless.hydro.efg import cells as efg_cells, volume_coupling as vc
 from meshless.hydro.efg.scheme import EFG
 from meshless.hydro.integrate import Simulation
-from tests.test_efg_hydro import jittered, run_efg, uniform_problem
+from tests.test_efg_hydro import jittered, kh128_to_t2, run_efg, uniform_problem
 
 
 def _fd_check(dim, n, seed, amp=0.25):
@@ -183,16 +183,7 @@ def test_kh_128_runs_to_t2_with_the_coupling(kw, expected):
     0.869 / 0.740 / 0.696 (with shear_alpha=0.25, the setting that also meets the Gresho
     floors). Round-off audit (tests/roundoff_audit.py efg-kh128-vc0.1*, one-ulp starts): k = 0.1
     survives from seeds 0 and 1, M(1) moved by 9e-7, M(2) by 0.8% (docs/testing.md)."""
-    from meshless.problems import kh as kh_problem
-    prob = problems.get("kh", n=128)
-    res = hydro.run(prob, scheme="efg", t_end=2.0, snapshots=(0.5, 1.0, 1.5, 2.0),
-                    progress=False, **kw)
-    ref = kh_problem.grid_reference(192, compute=False)
-    ratio = {t: prob.metrics["mode"](prob, st, t)["M"] / float(np.interp(t, ref["t"], ref["M"]))
-             for t, st in res.snapshots}
-    E = res.log["energy"]
-    dE = float(np.abs(E - E[0]).max() / E[0])
-    print(f"KH 128^2 efg {kw}: t = {res.t}, {res.steps} steps, M/grid {ratio}, |dE|/E {dE:.1e}")
+    res, ratio, dE = kh128_to_t2(**kw)
     assert res.t == pytest.approx(2.0) and dE < 1e-11
     assert abs(ratio[1.0] - 1.0) < 0.2
     assert ratio[0.5] == pytest.approx(expected[0], abs=0.03)
