@@ -44,15 +44,16 @@ from meshless.hydro.integrate import threads_for
 from meshless.hydro.efg.scheme import EFG
 
 PHASES = ("neighbours", "shape", "cells", "operator", "subcells", "precond", "solve", "force",
-          "hourglass", "limiter", "integrate")
+          "hourglass", "limiter", "volume", "integrate")
 #: the terms of issue 19 (their share of the step is printed)
-NEW_TERMS = ("subcells", "hourglass", "limiter")
+NEW_TERMS = ("subcells", "hourglass", "limiter", "volume")
 LABELS = {"neighbours": "neighbour search", "shape": "shape functions (MLS)",
           "cells": "cells (Voronoi)", "operator": "SCNI operator B = S Psi",
           "precond": "factorisation / ILU", "solve": "mass solves",
           "force": "forces + viscosity", "integrate": "integrator + time step",
           "subcells": "subcell operator (new)", "hourglass": "subzonal pressures (new)",
-          "limiter": "viscosity limiter (new)"}
+          "limiter": "viscosity limiter (new)",
+          "volume": "geometric-volume pressure"}
 
 
 def problem(n, seed=0):
@@ -81,6 +82,8 @@ def make(name, prob):
     if name == "ssph":
         return Simulation(prob, "ssph"), None
     kw = {"mass": ARGS.mass, "tol": 1e-10, **configs(ARGS.window)[name]}
+    if ARGS.volume_coupling and name != "total":
+        kw["volume_coupling"] = ARGS.volume_coupling
     sch = EFG(**kw)
     return Simulation(prob, sch), sch
 
@@ -156,6 +159,9 @@ def main(argv=None):
     ap.add_argument("--mass", default=None, help="efg's mass solve (default: the scheme's, ilu)")
     ap.add_argument("--floor", type=float, default=5.0,
                     help="issue 19: the default windowed efg step <= 5x ssph's")
+    ap.add_argument("--volume-coupling", type=float, default=0.0,
+                    help="efg's volume_coupling k (0: off, the default; 0.1 the measured 2D "
+                         "setting, docs/methods/efg-hydro.md sec. 11.5)")
     ap.add_argument("--frames", default="all",
                     help="comma-separated subset of updated, window, total (default all)")
     ARGS = a = ap.parse_args(argv)
@@ -217,7 +223,7 @@ def main(argv=None):
         row += f"{res[name]['breakdown']['step']:12.3f}         "
     print(row)
     print("\nshare of the efg step taken by the terms of issue 19 (subcell operator, subzonal "
-          "pressures, viscosity limiter):")
+          f"pressures, viscosity limiter, geometric-volume pressure at k = {a.volume_coupling:g}):")
     for name in names[1:]:
         b = res[name]["breakdown"]
         parts = ", ".join(f"{t} {100 * b[t] / b['step']:.1f}%" for t in NEW_TERMS)

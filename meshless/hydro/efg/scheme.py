@@ -863,7 +863,7 @@ class EFG(Scheme):
             tg = time.perf_counter()
             Fg, vq = self._geometric_pressure(sim, ops, x, rho, c, V)
             Ftot = Ftot + Fg
-            self._t["hourglass"] += time.perf_counter() - tg
+            self._t["volume"] += time.perf_counter() - tg
         if acc is not None:
             Ftot = Ftot + m[:, None] * acc
         if self.fixed.any():
@@ -953,8 +953,10 @@ class EFG(Scheme):
         dU = -ev["P"] * D + heat
         if ev["vq"] is not None:
             # the work of the geometric-volume pressure is heat (G3)
+            tg = time.perf_counter()
             eKL, eLK = ops.vgrad
             dU = dU - ev["vq"] * efg_vcoup.volume_change(K, L, eKL, eLK, vb, n)
+            self._t["volume"] += time.perf_counter() - tg
         dxi = None
         th = time.perf_counter()
         if self.hourglass > 0:
@@ -1000,7 +1002,8 @@ class EFG(Scheme):
             bad[solve] = max(bad.get(solve, 0.0), s.scaled)
 
     def _reset_counters(self):
-        self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0, "hourglass": 0.0, "limiter": 0.0}
+        self._t = {"force": 0.0, "solve": 0.0, "integrate": 0.0, "hourglass": 0.0, "limiter": 0.0,
+                   "volume": 0.0}
         self._stats = {"iterations": 0, "solves": 0, "residual": 0.0}
 
     def _fresh_ops(self, sim, x, V, step, first=True):
@@ -1197,7 +1200,8 @@ class EFG(Scheme):
         for key, val in self._t.items():
             info[f"t_{key}"] = val
         # force is exclusive of the issue-19 terms timed inside it
-        info["t_force"] = self._t["force"] - self._t["hourglass"] - self._t["limiter"]
+        info["t_force"] = self._t["force"] - self._t["hourglass"] - self._t["limiter"] \
+            - self._t["volume"]
         self.history.append(info)
         # the engine takes the next time step from the end state's lengths and signal speeds
         return {**info, "h": V1 ** (1.0 / self.dim), "vsig": vsig}

@@ -38,6 +38,7 @@ Free-surface faces (vacuum generators move with their particle) contribute no de
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 __all__ = ["face_gradients", "volume_change", "pressures", "forces"]
 
@@ -60,16 +61,26 @@ def face_gradients(faces, x, box):
                   axis=1) / safe[:, None]
     d = box.minimum_image(x[L] - x[K])
     s = (area / faces.sep)[:, None]
-    return s * (d - cK), -s * cK
+    return np.ascontiguousarray(s * (d - cK)), np.ascontiguousarray(-s * cK)
 
 
+@njit(cache=True)
 def volume_change(K, L, eKL, eLK, dx, n):
     """sum_J dG_K/dx_J . dx_J per cell (G2): dG/dt for a velocity, the linearised volume
-    change for a displacement."""
-    dd = dx[L] - dx[K]
-    gK = (eKL * dd).sum(axis=1)
-    gL = -(eLK * dd).sum(axis=1)
-    return np.bincount(K, weights=gK, minlength=n) + np.bincount(L, weights=gL, minlength=n)
+    change for a displacement. One sequential pass over the faces."""
+    nf, dim = eKL.shape
+    out = np.zeros(n)
+    for f in range(nf):
+        k, l = K[f], L[f]
+        gk = 0.0
+        gl = 0.0
+        for a in range(dim):
+            dd = dx[l, a] - dx[k, a]
+            gk += eKL[f, a] * dd
+            gl -= eLK[f, a] * dd
+        out[k] += gk
+        out[l] += gl
+    return out
 
 
 def pressures(k, rho, c, V, W):
@@ -77,10 +88,16 @@ def pressures(k, rho, c, V, W):
     return k * rho * c * c * (V - W) / W
 
 
+@njit(cache=True)
 def forces(K, L, eKL, eLK, qr, n):
     """F_J = sum_K qr_K dG_K / dx_J (G3), qr = q r: per face (qr_L eLK - qr_K eKL) on the owner
-    and its opposite on the neighbour."""
-    fK = qr[L][:, None] * eLK - qr[K][:, None] * eKL
-    dim = eKL.shape[1]
-    return np.stack([np.bincount(K, weights=fK[:, a], minlength=n)
-                     - np.bincount(L, weights=fK[:, a], minlength=n) for a in range(dim)], axis=1)
+    and its opposite on the neighbour (equal and opposite: momentum exact)."""
+    nf, dim = eKL.shape
+    F = np.zeros((n, dim))
+    for f in range(nf):
+        k, l = K[f], L[f]
+        for a in range(dim):
+            fa = qr[l] * eLK[f, a] - qr[k] * eKL[f, a]
+            F[k, a] += fa
+            F[l, a] -= fa
+    return F
