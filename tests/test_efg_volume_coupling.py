@@ -128,8 +128,9 @@ def gresho(n, **kw):
     from meshless.study import load_study
     prob = problems.get("gresho", n=n)
     res = hydro.run(prob, scheme="efg", t_end=1.0, progress=False, **kw)
+    noise = load_study("noise")                 # E0 as the noise study measures it
     rr, _ = gresho_problem.polar(res.state.x, prob.box)
-    e0 = load_study("noise").e0_stats(res.state.x, prob.box, rr < 0.4)[0]
+    e0 = noise.e0_stats(res.state.x, prob.box, rr < noise.E0_R)[0]
     return prob.measure(res.state, 1.0)["l1_vphi"], float(e0)
 
 
