@@ -36,10 +36,11 @@ Settings (docs/studies-2d.md, "Settings"; the defaults table: docs/defaults.md):
 ``inviscid``
     the viscosity off (``av=False``) for every scheme that uses one, defaults otherwise (the
     linear acoustics of the acoustic study).
-``shear``
-    efg with ``shear_alpha=0.25`` (its edge viscosity's linear term at a quarter outside
-    compressions, docs/methods/efg-hydro.md sec. 11.4: the setting that meets issue 19's Gresho
-    floors), the defaults for everyone else.
+``uncoupled``
+    efg without its 2D disorder control: ``volume_coupling=0, shear_alpha=1`` (no pressure on
+    the cells' geometric volumes, the edge viscosity's full linear term everywhere: its 2D
+    defaults until stop 34, docs/methods/efg-hydro.md sec. 11.4-11.5), the defaults for
+    everyone else; the comparison row of what the coupling does.
 
 Load from a study file with ``_flows = meshless.study.load_helper(__file__, "_flows")`` (the
 studies are imported by path, so this sibling is too).
@@ -57,7 +58,7 @@ from meshless.study import FAILURES, failure_record, status_text  # noqa: F401 (
 FLOW_SPH = {"kernel": "quintic", "neighbours": 40, "av": {"switch": "mm97", "balsara": True}}
 #: the SPH family's ``classic`` settings (the engine defaults before issue 20)
 CLASSIC_SPH = {"kernel": "cubic", "av": {}}
-SETTINGS = ("default", "classic", "flow", "inviscid", "shear")
+SETTINGS = ("default", "classic", "flow", "inviscid", "uncoupled")
 
 
 class Registered(Sequence):
@@ -158,8 +159,9 @@ def run_options(scheme, settings):
         return {}
     if settings == "inviscid":
         return {"av": False} if cls.uses_viscosity else {}
-    if settings == "shear":
-        return {"shear_alpha": 0.25} if "shear_alpha" in getattr(cls, "defaults", {}) else {}
+    if settings == "uncoupled":
+        d = getattr(cls, "defaults", {})
+        return {"volume_coupling": 0.0, "shear_alpha": 1.0} if "volume_coupling" in d else {}
     if cls.adaptive_h and cls.uses_viscosity:
         table = FLOW_SPH if settings == "flow" else CLASSIC_SPH
         return {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}

@@ -26,9 +26,9 @@ Settings: ``default`` (the library defaults, docs/defaults.md: the SPH family wi
 Monaghan switch and the Balsara factor, quintic spline, 40 neighbours, the former ``flow``
 settings; mfm and efg their own); the full mode adds ``classic`` (the engine defaults before
 issue 20: constant alpha = 1, cubic, 32) for the Gresho vortex at
-32^2 and 64^2 and the disc at n = 64 to 2 orbits; both modes add ``shear`` for efg's Gresho
-(``shear_alpha=0.25``: its edge viscosity's linear term at a quarter outside compressions,
-docs/methods/efg-hydro.md sec. 11.4). Schemes that refuse a problem or break down
+32^2 and 64^2 and the disc at n = 64 to 2 orbits; both modes add ``uncoupled`` for efg's Gresho
+(``volume_coupling=0, shear_alpha=1``: efg without its 2D disorder control, its defaults until
+stop 34, docs/methods/efg-hydro.md sec. 11.4-11.5). Schemes that refuse a problem or break down
 are rows with their status (efg refused the disc until issue 19 cut its cells at the vacuum of
 the box's corners and centre; it now runs and breaks down at 0.43 orbit at n = 32).
 
@@ -61,8 +61,8 @@ ANSWERS = ("e0_noise", "gresho_order")
 _flows = load_helper(__file__, "_flows")
 SCHEMES = _flows.schemes()
 SETTINGS_MAIN, SETTINGS_EXTRA = "default", "classic"
-#: efg with shear_alpha=0.25 (studies/_flows.py), the Gresho rows of issue 19's floors
-SETTINGS_SHEAR = "shear"
+#: efg without its 2D disorder control (studies/_flows.py), the comparison rows of the coupling
+SETTINGS_UNCOUPLED = "uncoupled"
 GRESHO_QUICK, GRESHO_FULL = (16, 24, 32), (32, 64, 128)
 #: full-mode sizes of the ``default`` settings
 GRESHO_EXTRA = (32, 64)
@@ -93,10 +93,10 @@ def cases(quick: bool) -> list[dict]:
         for s in SCHEMES:
             out.append({"test": "gresho", "scheme": s, "n": int(n), "t_end": GRESHO_T,
                         "settings": settings})
-    # efg with its linear viscosity term at 0.25 outside compressions (issue 19's Gresho floors)
+    # efg without the geometric-volume coupling and with the full linear viscosity term
     if "efg" in SCHEMES:
         out += [{"test": "gresho", "scheme": "efg", "n": int(n), "t_end": GRESHO_T,
-                 "settings": SETTINGS_SHEAR} for n in sizes]
+                 "settings": SETTINGS_UNCOUPLED} for n in sizes]
     runs = [(SETTINGS_MAIN, n, o) for n, o in (SHEAR_QUICK if quick else SHEAR_FULL)]
     if not quick:
         runs += [(SETTINGS_EXTRA, n, o) for n, o in SHEAR_EXTRA]
@@ -344,8 +344,8 @@ def _figure_gresho(gres, out):
     import matplotlib.pyplot as plt
     if not gres:
         return
-    # the ``shear`` rows (efg only) are drawn dashed in the default panel, beside efg's own
-    settings_list = sorted({p["settings"] for p, _ in gres} - {SETTINGS_SHEAR},
+    # the ``uncoupled`` rows (efg only) are drawn dashed in the default panel, beside efg's own
+    settings_list = sorted({p["settings"] for p, _ in gres} - {SETTINGS_UNCOUPLED},
                            key=lambda s: s != SETTINGS_MAIN)
     fig, axes = plt.subplots(1, len(settings_list), figsize=(6 * len(settings_list), 4.5),
                              squeeze=False)
@@ -357,12 +357,12 @@ def _figure_gresho(gres, out):
             if pts:
                 line, = ax.loglog(*zip(*pts), "o-", ms=4, label=s)
                 extra = sorted((p["n"], _final(r, "l1_vphi")) for p, r in gres
-                               if settings == SETTINGS_MAIN and p["settings"] == SETTINGS_SHEAR
+                               if settings == SETTINGS_MAIN and p["settings"] == SETTINGS_UNCOUPLED
                                and p["scheme"] == s)
                 extra = [(n, e) for n, e in extra if e is not None]
                 if extra:
                     ax.loglog(*zip(*extra), "s--", ms=4, color=line.get_color(),
-                              label=f"{s}, shear_alpha=0.25")
+                              label=f"{s}, uncoupled")
         ns = sorted({p["n"] for p, _ in gres if p["settings"] == settings})
         if len(ns) > 1:
             ref = np.array(ns, float)

@@ -89,13 +89,17 @@ LIMITER_DEFAULT = "vanleer"
 #: the shock switch of the reconstruction: none below a compression -div v l / c of the first
 #: value, full viscosity above the second (linear in between)
 SHOCK_ON = (0.02, 0.1)
-#: the linear term of the edge viscosity outside compressions, as a fraction of c_L
-#: (``shear_alpha``; docs/methods/efg-hydro.md sec. 11.4). The default keeps the full term: 0.25
-#: meets the Gresho floors (L1 0.0615 at 32^2, order 1.10 over 16..32, against 0.107 and 0.81)
-#: and lifts KH 48^2 (M/grid(1) 0.60 against 0.48), but KH 128^2 then breaks down earlier, at
-#: t = 1.33 (the full term: at t = 1.65); with volume_coupling=0.1 as well it runs to t = 2
-#: (M/grid(1) 0.869; docs/methods/efg-hydro.md sec. 11.5)
-SHEAR_ALPHA = 1.0
+#: the linear term of the edge viscosity outside compressions, as a fraction of c_L, by
+#: dimension (``shear_alpha``; docs/methods/efg-hydro.md sec. 11.4). 2D keeps a quarter: with
+#: the 2D volume coupling (VOLUME_COUPLING) it meets the Gresho floors (L1 0.0653 at 32^2,
+#: order 1.11 over 16..32) and carries KH 128^2 to t = 2 (M/grid(1) 0.869); alone it broke
+#: KH 128^2 down at t = 1.33 (sec. 11.5). 1D and 3D keep the full term (unmeasured there)
+SHEAR_ALPHA = {1: 1.0, 2: 0.25, 3: 1.0}
+#: stiffness k of the geometric-volume pressure by dimension (``volume_coupling``; sec. 11.5).
+#: 2D: 0.1, the disorder control of the stirred flows (KH 128^2 to t = 2 at cfl 0.3, Gresho
+#: E0 halved). 1D has no disorder mode the subcells leave; 3D is unmeasured. Off in the total
+#: frame, whose t = 0 cells do not follow the particles
+VOLUME_COUPLING = {1: 0.0, 2: 0.1, 3: 0.0}
 #: the compression (-div v l / c, the larger of the face's two cells) from which the linear term
 #: returns to full strength: none below the first value, full above the second (linear in
 #: between). Above SHOCK_ON's: the particle noise of a vortex compresses its cells by 0.02-0.1
@@ -334,10 +338,10 @@ def check_support(phi, kappa, n_ngb_equiv, dim, order, limit=MIN_SINGULAR):
     return s
 
 
-def _shear_settings(alpha, gate):
-    """(shear_alpha, shear_gate) from the parameters (None: :data:`SHEAR_ALPHA`,
+def _shear_settings(alpha, gate, dim):
+    """(shear_alpha, shear_gate) from the parameters (None: :data:`SHEAR_ALPHA` of ``dim``,
     :data:`SHEAR_GATE`), checked."""
-    a = SHEAR_ALPHA if alpha is None else alpha
+    a = SHEAR_ALPHA[dim] if alpha is None else alpha
     try:
         a = float(a)
     except (TypeError, ValueError):
@@ -345,8 +349,8 @@ def _shear_settings(alpha, gate):
     if not 0.0 <= a <= 1.0:
         raise ValueError(f"efg shear_alpha={alpha!r} must be in [0, 1]: the fraction of the "
                          f"edge viscosity's linear term kept outside compressions (default "
-                         f"{SHEAR_ALPHA:g}, the full term everywhere; 0.25 meets the Gresho "
-                         f"floors in 2D)")
+                         f"{SHEAR_ALPHA[dim]:g} in {dim}D; 1 the full term everywhere, 0.25 "
+                         f"the 2D default)")
     g = SHEAR_GATE if gate is None else gate
     try:
         g = (float(g[0]), float(g[1])) if len(g) == 2 else None
@@ -430,9 +434,9 @@ class EFG(Scheme):
     shear_alpha : float or None
         The fraction of the linear term c_L kept where the flow does not compress (a cell
         compression -div v l / c below ``shear_gate[0]``; full c_L above ``shear_gate[1]``,
-        linear in between; sec. 11.4). None: 1, the full term (``SHEAR_ALPHA``); 0.25 is
-        the measured 2D choice for vortical flows (Gresho); alone it costs KH 128^2 its
-        t = 2, which ``volume_coupling=0.1`` restores (sec. 11.5).
+        linear in between; sec. 11.4). None: ``SHEAR_ALPHA`` of the dimension, 0.25 in 2D
+        (with the 2D volume coupling: the Gresho floors and KH 128^2 to t = 2, sec. 11.5),
+        1 (the full term) in 1D and 3D.
     shear_gate : (C0, C1) or None
         The compressions of that switch (None: ``SHEAR_GATE`` = (0.1, 0.5)).
     grow : bool
@@ -456,13 +460,14 @@ class EFG(Scheme):
         built from its own nodes, and a point on the cells of two materials takes their mean.
         None (default): one material; "density": two, split by the initial density; or one
         label per particle (kept by a restart).
-    volume_coupling : float
+    volume_coupling : float or None
         Stiffness k of the pressure on the cells' geometric volumes
         (:mod:`~meshless.hydro.efg.volume_coupling`, docs/methods/efg-hydro.md sec. 11.5):
         q_K = k rho c^2 (V_K - W_K) / W_K, W_K the cell volume scaled by its t = 0 ratio to V,
-        acting through d|Omega_K|/dx (momentum and energy exact). 0 (the default) switches it
-        off; ``frame="updated"`` only. 0.1 carries KH 128^2 to t = 2 at the default cfl and
-        halves the Gresho E0 (1 brings E0 to SPH's level, at the price of the vortex's L1).
+        acting through d|Omega_K|/dx (momentum and energy exact); ``frame="updated"`` only.
+        None: ``VOLUME_COUPLING`` of the dimension, 0.1 in 2D (KH 128^2 to t = 2 at the default
+        cfl, the Gresho E0 halved), 0 (off) in 1D, 3D and the total frame. 1 brings E0 to
+        SPH's level, at the price of the vortex's L1.
     """
 
     name = "efg"
@@ -482,7 +487,7 @@ class EFG(Scheme):
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
                 "hourglass": None, "hourglass_tau": None, "hourglass_ref": None,
                 "limiter": None, "limit_quadratic": True, "shear_alpha": None, "shear_gate": None,
-                "grow": False, "free_surface": None, "materials": None, "volume_coupling": 0.0}
+                "grow": False, "free_surface": None, "materials": None, "volume_coupling": None}
 
     # ------------------------------------------------------------------ setup
     def _configure(self, sim):
@@ -604,7 +609,7 @@ class EFG(Scheme):
         m = np.asarray(sim.state.m, float)
         self._mass_contrast = bool(m.max() > 1.5 * m.min())
         self.limit_quadratic = bool(p["limit_quadratic"])
-        self.shear_alpha, self.shear_gate = _shear_settings(p["shear_alpha"], p["shear_gate"])
+        self.shear_alpha, self.shear_gate = _shear_settings(p["shear_alpha"], p["shear_gate"], dim)
         if not isinstance(p["grow"], (bool, np.bool_)):
             raise ValueError(f"efg grow={p['grow']!r} must be True or False (dilate the MLS "
                              "supports at face points no support covers)")
@@ -615,6 +620,8 @@ class EFG(Scheme):
                              "the edge viscosity; use av=None (c_L = alpha, c_Q = beta) or "
                              "{'balsara': True}")
         vk = p["volume_coupling"]
+        if vk is None:
+            vk = VOLUME_COUPLING[dim] if frame == "updated" else 0.0
         if not (isinstance(vk, (int, float, np.floating)) and not isinstance(vk, bool)
                 and np.isfinite(vk) and vk >= 0):
             raise ValueError(f"efg volume_coupling={vk!r} must be a number >= 0 (the stiffness k "
