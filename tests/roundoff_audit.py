@@ -148,10 +148,10 @@ def noh2d(scheme):
 
 def efg_gresho64(frame):
     from meshless import hydro, problems
-    kw = {"updated": {"rebuild_every": 0}, "rebuild_every=10": {}, "total": {"frame": "total"}}
+    from test_efg_hydro import FRAMES, UNCOUPLED      # the test's settings (before stop 34)
     prob = problems.get("gresho", n=64)
     try:
-        res = hydro.run(prob, scheme="efg", t_end=1.0, progress=False, **kw[frame])
+        res = hydro.run(prob, scheme="efg", t_end=1.0, progress=False, **FRAMES[frame], **UNCOUPLED)
     except ValueError as exc:
         return {"failed": True, "t_fail": getattr(exc, "t", None)}
     return {"l1_vphi": prob.measure(res.state, 1.0)["l1_vphi"]}
@@ -225,11 +225,11 @@ CASES["noh2d-efg"] = ("full", "test_noh.py::test_noh_2d_cylindrical[efg]", noh2d
 for _s in ("mfm", "spsph", "ssph-ac", "ve", "ydisph", "efg"):
     CASES[f"kh128-{_s}"] = ("full", f"test_kh_study.py::test_kh_128_every_scheme_pinned[{_s}]", kh, (_s, 128))
 CASES["efg-kh128-cfl0.15"] = ("full", "test_efg_hydro.py::test_kh_128_runs_to_t2_at_half_the_courant_factor",
-                               efg_kh128, (0.15,))
+                               lambda: efg_kh128(0.15, volume_coupling=0.0, shear_alpha=1.0), ())
 CASES["efg-kh128-vc0.1"] = ("full", "test_efg_volume_coupling.py::test_kh_128_runs_to_t2_with_the_coupling",
-                            lambda: efg_kh128(0.3, volume_coupling=0.1), ())
+                            lambda: efg_kh128(0.3, volume_coupling=0.1, shear_alpha=1.0), ())
 CASES["efg-kh128-vc0.1-shear0.25"] = ("full", "test_efg_volume_coupling.py::test_kh_128_runs_to_t2_with_the_coupling",
-                                      lambda: efg_kh128(0.3, volume_coupling=0.1, shear_alpha=0.25), ())
+                                      lambda: efg_kh128(0.3), ())    # the 2D default since stop 34
 #: the cases issue 21's CI budget moved from slow to full (tests/tiers.py); the records of
 #: docs/audit/roundoff-2026-12-20.jsonl keep the tier they were measured in
 MOVED_TO_FULL = {"kh48-efg", "kh48-ydisph", "surface-disph", "surface-spsph",

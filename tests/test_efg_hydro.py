@@ -571,6 +571,9 @@ def test_ilu_iterations_on_sod_1d_and_2d(mass, most):
 
 # ---------------------------------------------------------------------------- square
 FRAMES = {"updated": {"rebuild_every": 0}, "rebuild_every=10": {}, "total": {"frame": "total"}}
+#: efg's 2D settings before stop 34 (no geometric-volume pressure, the full linear viscosity
+#: term): the runs measured and audited with them keep them explicitly
+UNCOUPLED = {"volume_coupling": 0.0, "shear_alpha": 1.0}
 
 
 def square(n, t_end, frame):
@@ -661,32 +664,35 @@ def gresho_l1(n, t_end=1.0, **kw):
 
 
 def test_gresho_16():
-    # issue 19 defaults (limited viscosity, subzonal pressures k = 0.3 geometric, shear
-    # trigger): measured 0.188 at 16^2 (issue 9: 0.250); with the linear viscosity term at 0.25
-    # outside compressions (shear_alpha, docs/methods/efg-hydro.md sec. 11.4): 0.1334
+    # the 2D default since stop 34 (volume_coupling=0.1, shear_alpha=0.25; sec. 11.5): measured
+    # 0.142 at 16^2; without the coupling and with the full linear viscosity term (UNCOUPLED,
+    # the issue 19 defaults before it: limited viscosity, subzonal pressures k = 0.3 geometric,
+    # shear trigger) 0.188 (issue 9: 0.250)
     l1 = gresho_l1(16)
-    print(f"Gresho 16^2 t=1: L1(v_phi) {l1:.4f}")
-    assert l1 == pytest.approx(0.188, rel=0.1)
-    assert gresho_l1(16, shear_alpha=0.25) == pytest.approx(0.1334, rel=0.1)
+    l1u = gresho_l1(16, **UNCOUPLED)
+    print(f"Gresho 16^2 t=1: L1(v_phi) {l1:.4f}, uncoupled {l1u:.4f}")
+    assert l1 == pytest.approx(0.142, rel=0.1)
+    assert l1u == pytest.approx(0.188, rel=0.1)
 
 
 @pytest.mark.full
 def test_gresho_order_16_24_32():
     """The issue's floors (L1(v_phi) at 32^2 <= 0.087, ssph's; order >= 1.0 over 16..32) are met
-    with the linear viscosity term at 0.25 outside compressions (shear_alpha=0.25, sec. 11.4):
-    measured 0.1334 / 0.0930 / 0.0615, order 1.10. The default (the full term, kept for KH
-    128^2, which breaks down at t = 1.33 with 0.25) gives 0.188 / 0.127 / 0.107 (order 0.81),
-    still half issue 9's 0.1995 (order 0.30); hourglass=0 gives 0.113 / 0.065 / 0.0525 but KH
-    48^2 breaks down at t = 1.31."""
+    with the linear viscosity term at 0.25 outside compressions alone (shear_alpha=0.25 without
+    the coupling, sec. 11.4): measured 0.1334 / 0.0930 / 0.0615, order 1.10. The uncoupled
+    full term (the 2D default before stop 34, kept for KH 128^2, which breaks down at t = 1.33
+    with 0.25 alone) gives 0.188 / 0.127 / 0.107 (order 0.81), still half issue 9's 0.1995
+    (order 0.30); hourglass=0 gives 0.113 / 0.065 / 0.0525 but KH 48^2 breaks down at t = 1.31.
+    The 2D default since stop 34 (both): tests/test_efg_volume_coupling.py."""
     ns = np.array([16, 24, 32])
-    l1 = np.array([gresho_l1(int(n), shear_alpha=0.25) for n in ns])
+    l1 = np.array([gresho_l1(int(n), volume_coupling=0.0, shear_alpha=0.25) for n in ns])
     order = convergence_order(1.0 / ns, l1)
-    default = gresho_l1(32)
+    uncoupled = gresho_l1(32, **UNCOUPLED)
     print(f"Gresho t=1 L1(v_phi) shear_alpha=0.25 {dict(zip(ns.tolist(), l1.round(4).tolist()))}, "
-          f"order {order:.2f}; default at 32^2: {default:.4f}")
+          f"order {order:.2f}; uncoupled at 32^2: {uncoupled:.4f}")
     assert l1[-1] <= 0.087 and order >= 1.0
-    assert l1[-1] == pytest.approx(0.0615, rel=0.1) and default == pytest.approx(0.107, rel=0.1)
-    assert default < 0.6 * 0.1995
+    assert l1[-1] == pytest.approx(0.0615, rel=0.1) and uncoupled == pytest.approx(0.107, rel=0.1)
+    assert uncoupled < 0.6 * 0.1995
 
 
 def kh(n, t_end=2.0, **kw):
@@ -711,12 +717,13 @@ def test_kh_24_runs_to_t2():
 
 @pytest.mark.full
 def test_kh_48_runs_and_needs_the_subzonal_pressures():
-    # measured (loaded machine, ~12 min): default M(1) 0.0227 (0.48 of the grid), runs to t = 2;
-    # hourglass=0 breaks down at t = 1.31 (u < 0)
-    res, M1, dE = kh(48)
+    # measured (loaded machine, ~12 min) without the coupling and with the full linear term (the
+    # 2D default before stop 34): M(1) 0.0227 (0.48 of the grid), runs to t = 2; hourglass=0
+    # breaks down at t = 1.31 (u < 0)
+    res, M1, dE = kh(48, **UNCOUPLED)
     assert res.t == pytest.approx(2.0) and dE < 1e-11
     with pytest.raises(ValueError, match=r"efg: particle \d+ has u="):
-        kh(48, hourglass=0)
+        kh(48, hourglass=0, **UNCOUPLED)
 
 
 def kh128_to_t2(**kw):
@@ -745,7 +752,7 @@ def test_kh_128_runs_to_t2_at_half_the_courant_factor():
     down at t = 1.787, so the margin is not measured to be wide. One trajectory:
     whether the survival holds from starts moved at round-off is not measured (the M values
     before t = 1.5 are not round-off seeded)."""
-    res, ratio, dE = kh128_to_t2(cfl=0.15)
+    res, ratio, dE = kh128_to_t2(cfl=0.15, **UNCOUPLED)     # the 2D settings before stop 34
     assert res.t == pytest.approx(2.0) and dE < 1e-11            # measured 3.7e-13
     assert abs(ratio[1.0] - 1.0) < 0.2                      # the issue's floor (measured 0.828)
     assert ratio[1.0] == pytest.approx(0.828, abs=0.03) and ratio[0.5] == pytest.approx(0.949, abs=0.03)
@@ -771,7 +778,7 @@ def test_gresho_64_per_frame(frame, expected):
         if seed is not None:
             prob = perturb_roundoff(prob, seed)
         try:
-            res, _ = run_efg(prob, t_end=1.0, **FRAMES[frame])
+            res, _ = run_efg(prob, t_end=1.0, **FRAMES[frame], **UNCOUPLED)
         except ValueError as exc:
             outcomes.append(("failed", getattr(exc, "t", None)))
             continue

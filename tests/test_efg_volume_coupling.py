@@ -55,7 +55,7 @@ def coupled_sim(dim, n, mass, k=1.0, seed=5):
     prob.u = prob.u * (1.0 + 0.3 * rng.random(x.shape[0]))
     sim = Simulation(prob, scheme=EFG(mass=mass, tol=1e-12, volume_coupling=k))
     if k > 0:
-        sim.state.extra["efg_vratio"] = sim.state.extra["efg_vratio"] * (
+        sim.state.extra["efg_v0"] = sim.state.extra["efg_v0"] * (
             1.0 + 0.3 * rng.uniform(-1.0, 1.0, x.shape[0]))
     return sim
 
@@ -80,11 +80,16 @@ def test_coupling_keeps_momentum_and_the_energy_identity(dim, n, mass):
 
 
 def test_coupling_exerts_no_force_at_rest_and_keeps_a_moving_contact_exact():
-    # the t = 0 cells are the reference: a jittered set at uniform pressure stays at rest
+    # the t = 0 cells are the reference: a jittered set at uniform pressure stays at rest, and
+    # q is exactly 0 there (written as (V G0 - V0 G) / (V0 G), not with r G, whose last digit
+    # seeded a growing motion of the square at rest: shape error 9e-11 at t = 2), so the
+    # acceleration is bitwise that without the coupling
     x, box = jittered(2, 16)
     sim = Simulation(uniform_problem(x, box, p0=2.5), scheme=EFG(volume_coupling=1.0))
     amax = np.abs(sim.state.a).max() * sim.state.rho.mean() * (1.0 / 16) / 2.5
     assert amax < 1e-12
+    off = Simulation(uniform_problem(x, box, p0=2.5), scheme=EFG(volume_coupling=0.0))
+    assert np.array_equal(sim.state.a, off.state.a) and np.array_equal(sim.state.du, off.state.du)
     # a translating contact leaves cells and volumes unchanged: q stays 0 (G1)
     prob = problems.get("contact", dim=2, n=16, contrast=4.0, velocity=1.0)
     res, _ = run_efg(prob, t_end=0.1, volume_coupling=1.0)
@@ -134,12 +139,26 @@ def gresho(n, **kw):
     return prob.measure(res.state, 1.0)["l1_vphi"], float(e0)
 
 
+def test_the_2d_default_is_the_coupling_with_the_quarter_term():
+    """Since stop 34 efg's 2D default is volume_coupling=0.1 with shear_alpha=0.25 (sec. 11.5);
+    1D, 3D and the total frame keep k = 0 and the full term."""
+    from meshless.hydro.efg.scheme import SHEAR_ALPHA, VOLUME_COUPLING
+    assert VOLUME_COUPLING == {1: 0.0, 2: 0.1, 3: 0.0} and SHEAR_ALPHA == {1: 1.0, 2: 0.25, 3: 1.0}
+    for dim, n, kw, (k, a) in [(1, 32, {}, (0.0, 1.0)), (2, 8, {}, (0.1, 0.25)),
+                               (3, 6, {}, (0.0, 1.0)), (2, 8, {"frame": "total"}, (0.0, 0.25)),
+                               (2, 8, {"volume_coupling": 0.0}, (0.0, 0.25))]:
+        x, box = jittered(dim, n, seed=1)
+        sim = Simulation(uniform_problem(x, box), scheme=EFG(**kw))
+        assert (sim.scheme.volume_k, sim.scheme.shear_alpha) == (k, a), (dim, kw)
+
+
 def test_gresho_16_with_the_coupling():
-    # measured 2026-12-21: 0.196 (k = 0.1), 0.142 (k = 0.1 and shear_alpha=0.25); the default
-    # (k = 0) is test_efg_hydro.py::test_gresho_16's 0.188
-    l1, _ = gresho(16, volume_coupling=0.1)
-    l1s, _ = gresho(16, volume_coupling=0.1, shear_alpha=0.25)
-    print(f"Gresho 16^2 L1(v_phi): k = 0.1 {l1:.4f}, with shear_alpha=0.25 {l1s:.4f}")
+    # measured 2026-12-21: 0.196 (k = 0.1 with the full linear term), 0.142 (k = 0.1 and
+    # shear_alpha=0.25, the 2D default since stop 34); without the coupling and with the full
+    # term (the earlier default) 0.188 (test_efg_hydro.py::test_gresho_16)
+    l1, _ = gresho(16, volume_coupling=0.1, shear_alpha=1.0)
+    l1s, _ = gresho(16)
+    print(f"Gresho 16^2 L1(v_phi): k = 0.1 {l1:.4f}, with shear_alpha=0.25 (default) {l1s:.4f}")
     assert l1 == pytest.approx(0.196, rel=0.1) and l1s == pytest.approx(0.142, rel=0.1)
 
 
@@ -150,7 +169,7 @@ def test_gresho_floors_with_the_coupling_and_the_shear_switch():
     E0 0.116), the setting under which KH 128^2 is measured too (sec. 11.5)."""
     from meshless.metrics import convergence_order
     ns = np.array([16, 24, 32])
-    res = [gresho(int(n), volume_coupling=0.1, shear_alpha=0.25) for n in ns]
+    res = [gresho(int(n)) for n in ns]          # the 2D default since stop 34
     l1 = np.array([r[0] for r in res])
     order = convergence_order(1.0 / ns, l1)
     print(f"Gresho L1 {l1.round(4).tolist()}, order {order:.2f}, E0(32) {res[-1][1]:.3f}")
@@ -161,11 +180,12 @@ def test_gresho_floors_with_the_coupling_and_the_shear_switch():
 @pytest.mark.full
 def test_the_coupling_lowers_the_vortex_noise():
     """E0 within r < 0.4 of the Gresho vortex at 32^2, t = 1 (the noise study's measure): 0.227
-    at the default, 0.115 at k = 0.1, 0.031 at k = 1 (the SPH family: 0.027-0.030), while L1
+    without the coupling, 0.115 at k = 0.1, 0.031 at k = 1 (the SPH family: 0.027-0.030; the full
+    linear term in all three), while L1
     rises (0.107, 0.118, 0.283): the trade of sec. 11.5."""
-    l1_0, e0_0 = gresho(32)
-    l1_1, e0_1 = gresho(32, volume_coupling=0.1)
-    l1_k, e0_k = gresho(32, volume_coupling=1.0)
+    l1_0, e0_0 = gresho(32, volume_coupling=0.0, shear_alpha=1.0)
+    l1_1, e0_1 = gresho(32, volume_coupling=0.1, shear_alpha=1.0)
+    l1_k, e0_k = gresho(32, volume_coupling=1.0, shear_alpha=1.0)
     print(f"Gresho 32^2 E0 / L1: k = 0 {e0_0:.3f} / {l1_0:.3f}, 0.1 {e0_1:.3f} / {l1_1:.3f}, "
           f"1 {e0_k:.3f} / {l1_k:.3f}")
     assert e0_k < 0.04 and e0_k < 0.2 * e0_0 and e0_1 < 0.7 * e0_0
@@ -174,15 +194,15 @@ def test_the_coupling_lowers_the_vortex_noise():
 
 @pytest.mark.full
 @pytest.mark.parametrize("kw,expected", [
-    ({"volume_coupling": 0.1}, (0.952, 0.823)),
-    ({"volume_coupling": 0.1, "shear_alpha": 0.25}, (0.972, 0.869))])
+    ({"volume_coupling": 0.1, "shear_alpha": 1.0}, (0.952, 0.823)),
+    ({}, (0.972, 0.869))])
 def test_kh_128_runs_to_t2_with_the_coupling(kw, expected):
     """Issue 19's KH 128^2 to t = 2 at the default Courant factor (0.3), with
     volume_coupling=0.1 (sec. 11.5; the default k = 0 breaks down at t = 1.569, shear_alpha=0.25
     alone at 1.145). Measured 2026-12-21, one core, 21 / 32 min, 1873 / 1982 steps, M/grid
     (192^2 pyro) at t = 0.5 / 1 / 1.5 / 2: 0.952 / 0.823 / 0.672 / 0.594 (k = 0.1), 0.972 /
     0.869 / 0.740 / 0.696 (with shear_alpha=0.25, the setting that also meets the Gresho
-    floors). Round-off audit (tests/roundoff_audit.py efg-kh128-vc0.1*, one-ulp starts): k = 0.1
+    floors: the 2D default since stop 34, the ``{}`` case). Round-off audit (tests/roundoff_audit.py efg-kh128-vc0.1*, one-ulp starts): k = 0.1
     survives from seeds 0 and 1, M(1) moved by 9e-7, M(2) by 0.8% (docs/testing.md)."""
     res, ratio, dE = kh128_to_t2(**kw)
     assert res.t == pytest.approx(2.0) and dE < 1e-11

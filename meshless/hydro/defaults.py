@@ -166,6 +166,8 @@ def table(schemes, dims=(1, 2, 3)) -> list:
             _, cls = _flags(s)
             if not getattr(cls, "uses_viscosity", True):
                 visc = "none (the Riemann solver dissipates)"
+            elif getattr(cls, "viscosity_text", {}).get(dim):
+                visc = cls.viscosity_text[dim]
             elif not getattr(cls, "adaptive_h", True):
                 visc = "its own (constant alpha = 1, beta = 2 on its edges)"
             elif av.get("switch"):

@@ -482,6 +482,10 @@ class EFG(Scheme):
     #: standing wave). 3D keeps the linear term: it has no subcells, and the viscosity is its
     #: only damping (the 3D column at rest: max |v|/c0 2.4e-4 without it, 2.2e-6 with it)
     liquid_av = {1: {"alpha": 0.0, "beta": 2.0}, 2: {"alpha": 0.0, "beta": 2.0}}
+    #: the defaults table's viscosity column (meshless.hydro.defaults.table) where it is not
+    #: the constant alpha = 1: the 2D quarter term outside compressions (SHEAR_ALPHA)
+    viscosity_text = {2: "its own (alpha = 1 in compressions, 0.25 outside, beta = 2 on its edges; "
+                         "with the geometric-volume pressure k = 0.1)"}
     defaults = {"kappa": None, "order": 1, "frame": "updated", "rebuild_every": None,
                 "mass": None, "tol": 1e-10, "maxiter": 2000, "ilu_every": 10,
                 "rebuild_strain": REBUILD_STRAIN, "rebuild_shear": REBUILD_SHEAR, "min_singular": MIN_SINGULAR,
@@ -683,8 +687,9 @@ class EFG(Scheme):
                 # the initial arrangement is the reference of the subzonal strains: xi = 0 at t = 0
                 ex["efg_xi_ref"] = ops.sub.offset.copy()
             if self.volume_k > 0:
-                # the initial cells are the reference of the geometric volumes (G1)
-                ex["efg_vratio"] = st.V / ops.vol
+                # the initial volumes and cells are the reference of the geometric volumes (G1)
+                ex["efg_v0"] = np.array(st.V, dtype=float)
+                ex["efg_g0"] = np.array(ops.vol, dtype=float)
             self.sigma_min = check_support(ops.phi, self.kappa, self.default_equiv(), self.dim,
                                            self.order, float(self.params["min_singular"]))
             if self.rebuild_every != 0:
@@ -700,9 +705,12 @@ class EFG(Scheme):
         if self.hourglass > 0 and "efg_xi" not in ex:
             raise ValueError("efg restart: the checkpoint has no hourglass state (efg_xi); it was "
                              "written with hourglass=0: restart with hourglass=0")
-        if self.volume_k > 0 and "efg_vratio" not in ex:
+        if self.volume_k > 0 and "efg_vratio" in ex and "efg_v0" not in ex:
+            # a checkpoint of stop 33 stored r = V0 / G0 only: W = r G
+            ex["efg_v0"], ex["efg_g0"] = ex.pop("efg_vratio"), np.ones(st.n)
+        if self.volume_k > 0 and "efg_v0" not in ex:
             raise ValueError("efg restart: the checkpoint has no geometric-volume reference "
-                             "(efg_vratio); it was written with volume_coupling=0: restart with "
+                             "(efg_v0); it was written with volume_coupling=0: restart with "
                              "volume_coupling=0")
         if self.mass in efg_mass.ILU_METHODS and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
@@ -894,9 +902,9 @@ class EFG(Scheme):
         K, L = ops.faces.owner, ops.faces.neigh
         n = x.shape[0]
         G = ops.vol + efg_vcoup.volume_change(K, L, eKL, eLK, self.box.minimum_image(x - ops.x), n)
-        r = sim.state.extra["efg_vratio"]
-        q = efg_vcoup.pressures(self.volume_k, rho, c, V, r * G)
-        qr = q * r
+        V0, G0 = sim.state.extra["efg_v0"], sim.state.extra["efg_g0"]
+        q = efg_vcoup.pressures(self.volume_k, rho, c, V, V0, G0, G)
+        qr = q * (V0 / G0)
         if self.fixed.any():
             qr = np.where(self.fixed, 0.0, qr)
         return efg_vcoup.forces(K, L, eKL, eLK, qr, n), qr

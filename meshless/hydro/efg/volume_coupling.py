@@ -83,9 +83,11 @@ def volume_change(K, L, eKL, eLK, dx, n):
     return out
 
 
-def pressures(k, rho, c, V, W):
-    """q_K = k rho c^2 (V - W) / W (G1)."""
-    return k * rho * c * c * (V - W) / W
+def pressures(k, rho, c, V, V0, G0, G):
+    """q_K = k rho c^2 (V - W) / W (G1) with W = r G, r = V0 / G0, written as
+    (V G0 - V0 G) / (V0 G): exactly zero while V and G keep their t = 0 values (a set at rest
+    feels no round-off force from the reference; r G would differ from V0 in the last digit)."""
+    return k * rho * c * c * (V * G0 - V0 * G) / (V0 * G)
 
 
 @njit(cache=True)
