@@ -196,7 +196,7 @@ def strong(ngb):
 CASES = {}
 for _s in ("ssph-ac", "ydisph", "ve", "spsph", "mfm", "efg"):
     CASES[f"kh48-{_s}"] = ("slow", f"test_kh_study.py::test_kh_every_scheme_pinned[{_s}]", kh, (_s, 48))
-for _s in ("ssph-ac", "disph", "ydisph", "ve", "spsph"):
+for _s in ("ssph-ac", "disph", "ydisph", "ve", "spsph", "efg"):
     CASES[f"disc-{_s}"] = ("slow", f"test_noise_study.py::test_disc_every_scheme[{_s}]", disc, (_s,))
 for _s in ("ssph-ac", "ydisph", "ve"):
     CASES[f"air-{_s}"] = ("slow", f"test_hydrostatic_study.py::test_air_water_every_scheme[{_s}]", air, (_s,))

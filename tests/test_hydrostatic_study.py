@@ -54,11 +54,12 @@ def surface(scheme, settings="flow", n=32, ulp_seed=None):
 
 
 #: measured v_rms/c_s at t = 1, ratio 10, n = 32, flow settings (air_water.md). After the merge
-#: of issues 19 and 20: efg runs walls (issue 19; it was unsupported): 3.267e-5; mfm (issue 20's
+#: of issues 19 and 20: efg runs walls (issue 19; it was unsupported): 3.267e-5, 5.521e-5 with its
+#: 2D default of stop 34 (the geometric-volume coupling at k = 0.1); mfm (issue 20's
 #: rework, the same bitwise on its own branch) was 2.178e-5 and is now 7.820e-4 at the exact
 #: start, but that is not a pin: see ROUNDOFF_SEEDED
 MEASURED = {"ssph": 1.453e-2, "ssph-ac": 1.819e-2, "disph": 1.975e-4, "ydisph": 1.466e-4,
-            "ve": 2.244e-4, "spsph": 2.277e-4, "mfm": 7.820e-4, "efg": 3.267e-5}
+            "ve": 2.244e-4, "spsph": 2.277e-4, "mfm": 7.820e-4, "efg": 5.521e-5}
 #: schemes whose v_rms/c_s at t = 1 is seeded by round-off, so never pinned to one run: mfm is
 #: quiet to t = 0.8 (v_rms/c_s <= 7.25e-5, the same in every start to 1e-10), then its interface
 #: goes unstable; at t = 1 the exact start gives 7.82e-4, starts moved by one ulp (perturb_ulp,
@@ -96,7 +97,7 @@ def test_air_water_claim_as_measured():
     # the ordering measured: ssph >> spsph ~ disph; mfm, the quietest before issue 20 (2.2e-5,
     # < 0.3 x disph's), is quiet to t = 0.8 and then goes unstable (ROUNDOFF_SEEDED): at t = 1
     # it lies between disph/spsph and ssph in every start measured (efg is now the quietest,
-    # 3.3e-5: test_air_water_every_scheme)
+    # 5.5e-5: test_air_water_every_scheme)
     assert vs > 30 * vd and vs > 30 * vp
     assert max(vd, vp) < vm < vs
     # the error sits at the interface for ssph: its rows move, its pressure is wrong there

@@ -82,13 +82,14 @@ def _case(scheme, n, contrast):
 #: and the gap at t = 0.25
 C2_32 = {"ssph": (0.831, 0.0054), "ssph-ac": (0.853, 0.0142), "disph": (0.934, -0.0018),
          "ydisph": (0.925, 0.0007), "ve": (0.908, -0.0059), "spsph": (0.926, 0.0013),
-         "mfm": (0.642, 0.0142), "efg": (0.475, 0.0224)}
+         "mfm": (0.642, 0.0142), "efg": (0.582, 0.0122)}
 #: (mfm and efg re-measured after the merges of issue 20's mfm rework and issue 19's efg
 #: terms, NUMBA_NUM_THREADS=1: mfm 0.452 -> 0.642, gap 0.0174 -> 0.0142; efg 0.414 -> 0.475,
-#: gap 0.0498 -> 0.0224)
+#: gap 0.0498 -> 0.0224; efg again with its 2D default of stop 34, the geometric-volume
+#: coupling and the quarter linear term: 0.475 -> 0.582, gap 0.0224 -> 0.0122)
 #: the same at n = 48 (the finer quick size)
 C2_48 = {"ssph": 0.850, "ssph-ac": 0.879, "disph": 0.918, "ydisph": 0.913, "ve": 0.904,
-         "spsph": 0.912, "mfm": 0.751, "efg": 0.525}     # mfm: 0.549 before its rework
+         "spsph": 0.912, "mfm": 0.751, "efg": 0.672}     # mfm: 0.549 before its rework; efg 0.525 before stop 34
 #: the rate is deterministic (linear phase, eigenmode seed; checked: starts moved by one ulp per
 #: coordinate give ssph 0.54839 and disph 0.98771 at contrast 10, n = 24, the unperturbed
 #: values to 4 digits, and the same gaps): pinned to 0.02; the gap to 0.003
@@ -132,10 +133,12 @@ def test_mfm_growth_at_contrast_2_measured():
 
 
 #: measured at contrast 10, n = 24 (101 x 51 dense particles per row and column at n = 32):
-#: rate / sigma and the gap at t = 0.25 (efg breaks down at t = 0.64: negative u)
+#: rate / sigma and the gap at t = 0.25 (efg broke down at t = 0.64, negative u, until its 2D
+#: default of stop 34, the geometric-volume coupling: it runs the window now)
 C10_24 = {"ssph": (0.548, 0.0682), "ssph-ac": (0.785, 0.0733), "disph": (0.988, -0.0402),
           "ydisph": (0.979, -0.0301), "ve": (0.922, -0.0990), "spsph": (1.052, -0.0532),
-          "mfm": (0.317, 0.0528)}     # mfm after its rework (before: 0.308, gap 0.0831)
+          "mfm": (0.317, 0.0528),     # mfm after its rework (before: 0.308, gap 0.0831)
+          "efg": (0.586, 0.1074)}
 
 
 def test_ssph_suppression_and_gap_at_contrast_10():
@@ -149,7 +152,7 @@ def test_ssph_suppression_and_gap_at_contrast_10():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme", tiers.full(sorted(set(C10_24) - {"ssph"}), "ydisph"))
+@pytest.mark.parametrize("scheme", tiers.full(sorted(set(C10_24) - {"ssph"}), "ydisph", "efg"))
 def test_rate_and_gap_every_scheme_contrast_10(scheme):
     rate, gap = _case(scheme, 24, 10.0)
     assert rate == pytest.approx(C10_24[scheme][0], abs=RATE_TOL)
@@ -162,9 +165,9 @@ def test_rate_and_gap_every_scheme_contrast_10(scheme):
 #: the gap at t = 0.25 (NUMBA_NUM_THREADS=1, 2026-12-20). efg runs to the end of the window here
 #: (at n = 24 it broke down at t = 0.64); mfm 0.381 (at n = 24, before its rework, 0.308)
 C10_32 = {"ssph": 0.594, "ssph-ac": 0.881, "disph": 0.861, "ydisph": 0.904, "ve": 0.980,
-          "spsph": 0.976, "mfm": 0.381, "efg": 0.404}
+          "spsph": 0.976, "mfm": 0.381, "efg": 0.687}      # efg 0.404 before stop 34
 C10_32_GAP = {"ssph": 0.0648, "ssph-ac": 0.1132, "disph": -0.0440, "ydisph": -0.0331,
-              "ve": -0.0930, "spsph": -0.0473, "mfm": 0.0574, "efg": 0.1041}
+              "ve": -0.0930, "spsph": -0.0473, "mfm": 0.0574, "efg": 0.1046}
 
 
 @pytest.mark.full

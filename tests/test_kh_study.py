@@ -43,8 +43,10 @@ def grid_M(t):
 
 #: measured M(t = 1) at 48^2, flow settings (the quick study's kh_M table), and the status
 MEASURED_M1 = {"ssph": 0.03935, "ssph-ac": 0.03745, "disph": 0.05332, "ydisph": 0.05231,
-               "ve": 0.0511, "spsph": 0.05266, "mfm": 0.04532, "efg": 0.02251}
-# efg 0.01079 -> 0.02251 (0.48 x grid) with issue 19's subzonal pressures and limited viscosity
+               "ve": 0.0511, "spsph": 0.05266, "mfm": 0.04532, "efg": 0.03026}
+# efg 0.01079 -> 0.02251 (0.48 x grid) with issue 19's subzonal pressures and limited viscosity,
+# -> 0.03026 (0.64 x grid) with its 2D default of stop 34 (the geometric-volume coupling, the
+# quarter linear viscosity term outside compressions)
 
 
 def test_grid_reference_value():

@@ -46,16 +46,22 @@ MEASURED_L1 = {"ssph": (0.1743, 0.1217, 0.08728, 0.991),
                "ve": (0.1698, 0.1116, 0.0886, 0.945),
                "spsph": (0.166, 0.1106, 0.09012, 0.889),
                "mfm": (0.1269, 0.0620, 0.03338, 1.916),
-               "efg": (0.1883, 0.1244, 0.1105, 0.785)}
+               "efg": (0.1029, 0.09966, 0.07417, 0.446)}
 # efg re-measured after issue 19 (subzonal pressures k = 0.3 geometric, limited edge viscosity,
-# shear rebuild trigger): (0.2476, 0.2405, 0.1995, order 0.296) -> the values above, E0 0.2708
-# -> 0.2327
+# shear rebuild trigger): (0.2476, 0.2405, 0.1995, order 0.296) -> (0.1883, 0.1244, 0.1105,
+# order 0.785), E0 0.2708 -> 0.2327; with its 2D default of stop 34 (the geometric-volume
+# coupling, the quarter linear term) the values above, E0 0.1254. Its 16^2 value is round-off
+# seeded (audited stop 34: 0.1029 from the exact start, 0.1234 from seeds 0 and 1; the order
+# 0.446 / 0.721 / 0.727), so efg's 16^2 and order are bounds (SEEDED_16), not pins; 24^2 moves
+# by 3.7% (0.0960-0.0997), 32^2 and E0 by < 1e-7
+#: schemes whose 16^2 L1 (and so the fitted order) is round-off seeded: (L1(16) band, order band)
+SEEDED_16 = {"efg": ((0.09, 0.15), (0.35, 0.9))}
 # Round-off audit (issue 17, docs/testing.md): every entry above moves by < 1e-10 over
 # round-off-perturbed starts except efg at 24^2, which jumped to 0.2485 (+3.4 %, order 0.290) in
 # one of six starts: a discrete event inside the 10 % band (the order's band is 0.1)
 #: mean |E0| of the Gresho particles (r < 0.4) at t = 1, n = 32
 MEASURED_E0 = {"ssph": 0.02771, "ssph-ac": 0.0283, "disph": 0.02832, "ydisph": 0.03029,
-               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.2327}
+               "ve": 0.02733, "spsph": 0.02887, "mfm": 0.01354, "efg": 0.1254}
 #: break-up time of the disc in orbits (shear.md). efg's is a breakdown (its cells cut at the
 #: vacuum since issue 19; it refused the disc before): its ring velocity error crosses 0.01 at
 #: 0.443 orbit, and the run breaks down at 0.54 (u < 0 at the inner edge; so does the run
@@ -76,9 +82,16 @@ def check_gresho(scheme):
     print(f"Gresho {scheme}: L1 {['%.4g' % x for x in l1]}, order {order:.3f}, "
           f"E0(32) {runs[-1]['e0_mean']:.4g}")
     assert all(r["status"] == "ok" and r["t"][-1] == 1.0 for r in runs)
-    for got, want in zip(l1, MEASURED_L1[scheme][:3]):
-        assert got == pytest.approx(want, rel=0.1)
-    assert order == pytest.approx(MEASURED_L1[scheme][3], abs=0.1)
+    seeded = SEEDED_16.get(scheme)
+    for i, (got, want) in enumerate(zip(l1, MEASURED_L1[scheme][:3])):
+        if i == 0 and seeded:
+            assert seeded[0][0] < got < seeded[0][1]
+        else:
+            assert got == pytest.approx(want, rel=0.1)
+    if seeded:
+        assert seeded[1][0] < order < seeded[1][1]
+    else:
+        assert order == pytest.approx(MEASURED_L1[scheme][3], abs=0.1)
     assert runs[-1]["e0_mean"] == pytest.approx(MEASURED_E0[scheme], rel=0.1)
     return l1, order
 
@@ -141,24 +154,26 @@ def test_gresho_every_scheme(scheme):
 
 
 @pytest.mark.full
-def test_gresho_efg_shear_settings_meet_the_issue_19_floors():
-    """The study's ``shear`` rows: efg with its linear viscosity term at 0.25 outside
-    compressions (docs/methods/efg-hydro.md sec. 11.4). Issue 19's floors, L1(v_phi) at 32^2
-    <= 0.087 (ssph's) and order >= 1.0 over 16..32: measured 0.1516 / 0.09715 / 0.05743, order
-    1.38; from two starts moved by one ulp of the box 0.1480 / 0.09715-0.1042 / 0.05743-0.05744,
-    order 1.33-1.34 (the bands below hold all three). The default settings' efg row stays at
-    MEASURED_L1 (order 0.785)."""
+def test_gresho_efg_uncoupled_rows_are_the_earlier_default():
+    """The study's ``uncoupled`` rows: efg without its 2D disorder control (volume_coupling=0,
+    shear_alpha=1, its 2D default until stop 34; studies/_flows.py). They reproduce the
+    earlier default's measurement (0.1883 / 0.1244 / 0.1105, order 0.785, E0 0.2327; audited
+    at round-off, docs/testing.md), and the default rows beat them at every size (MEASURED_L1:
+    0.1029 / 0.09966 / 0.07417) with half their E0 (0.1254)."""
     mod = _study()
     runs = [mod.run_case({"test": "gresho", "scheme": "efg", "n": n, "t_end": 1.0,
-                          "settings": "shear"}) for n in SIZES]
+                          "settings": "uncoupled"}) for n in SIZES]
     l1 = [r["l1_vphi"][-1] for r in runs]
     order = mod.fit_order(SIZES, l1)
-    print(f"Gresho efg shear settings: L1 {['%.4g' % x for x in l1]}, order {order:.3f}")
-    assert all(r["status"] == "ok" and r["options"] == {"shear_alpha": 0.25} for r in runs)
-    assert l1[-1] <= 0.087 and order >= 1.0
-    for got, want in zip(l1, (0.1516, 0.09715, 0.05743)):
+    print(f"Gresho efg uncoupled: L1 {['%.4g' % x for x in l1]}, order {order:.3f}, "
+          f"E0(32) {runs[-1]['e0_mean']:.4g}")
+    assert all(r["status"] == "ok" and r["options"] == {"volume_coupling": 0.0, "shear_alpha": 1.0}
+               for r in runs)
+    for got, want in zip(l1, (0.1883, 0.1244, 0.1105)):
         assert got == pytest.approx(want, rel=0.1)
-    assert order == pytest.approx(1.38, abs=0.1)
+    assert order == pytest.approx(0.785, abs=0.1)
+    assert runs[-1]["e0_mean"] == pytest.approx(0.2327, rel=0.1)
+    assert all(got > want for got, want in zip(l1, MEASURED_L1["efg"][:3]))
 
 
 @pytest.mark.slow
@@ -177,18 +192,18 @@ def test_noise_study_quick_end_to_end(tmp_path, monkeypatch):
     monkeypatch.setattr(mod, "E0_N", 16)
     monkeypatch.setattr(mod, "SCHEMES", ("ssph", "efg"))
     run = study.run_study(mod, quick=True, workers=1, out=tmp_path, progress=False)
-    # 2 sizes x 2 schemes of Gresho, efg's 2 sizes at the ``shear`` settings, 2 discs
+    # 2 sizes x 2 schemes of Gresho, efg's 2 sizes at the ``uncoupled`` settings, 2 discs
     assert run.ok and run.computed == 8
     out = tmp_path / "noise"
     g = (out / "gresho.md").read_text().splitlines()
     assert g[0] == "| scheme | settings | n | l1_vphi | l1_vphi_particles | e0_mean | status |"
     rows = [tuple(c.strip() for c in ln.split("|")[1:4]) for ln in g[2:]]
     assert sorted(rows) == sorted([(s, st, n) for s, st in (("ssph", "default"), ("efg", "default"),
-                                                             ("efg", "shear")) for n in ("16", "20")])
+                                                             ("efg", "uncoupled")) for n in ("16", "20")])
     o = (out / "gresho_order.md").read_text().splitlines()
     assert o[0].startswith("| scheme | settings | sizes | order |") and len(o) == 5
     assert [tuple(c.strip() for c in ln.split("|")[1:3]) for ln in o[2:]] == [
-        ("ssph", "default"), ("efg", "default"), ("efg", "shear")]
+        ("ssph", "default"), ("efg", "default"), ("efg", "uncoupled")]
     s = (out / "shear.md").read_text().splitlines()
     assert s[0].startswith("| scheme | settings | n | n_particles | orbits_run | t_break_orbits |")
     assert "dispersion(0.1)" in s[0] and "e0_mean(0.3)" in s[0]
