@@ -53,6 +53,7 @@ from meshless.hydro.efg import cells as efg_cells, edge_viscosity as efg_visc, \
     volume_coupling as efg_vcoup
 from meshless.errors import Breakdown
 from meshless.geometry import Box
+from meshless.hydro.defaults import liquid
 from meshless.hydro.pairkernels import threads_for
 from meshless.hydro.scheme import Evaluation, Scheme, register
 from meshless.sparse import RowParallel
@@ -98,7 +99,8 @@ SHEAR_ALPHA = {1: 1.0, 2: 0.25, 3: 1.0}
 #: stiffness k of the geometric-volume pressure by dimension (``volume_coupling``; sec. 11.5).
 #: 2D: 0.1, the disorder control of the stirred flows (KH 128^2 to t = 2 at cfl 0.3, Gresho
 #: E0 halved). 1D has no disorder mode the subcells leave; 3D is unmeasured. Off in the total
-#: frame, whose t = 0 cells do not follow the particles
+#: frame, whose t = 0 cells do not follow the particles, and for a liquid (its c is the
+#: stiffness's: a gravity wave's rearrangement is resisted, sec. 11.5)
 VOLUME_COUPLING = {1: 0.0, 2: 0.1, 3: 0.0}
 #: the compression (-div v l / c, the larger of the face's two cells) from which the linear term
 #: returns to full strength: none below the first value, full above the second (linear in
@@ -466,8 +468,9 @@ class EFG(Scheme):
         q_K = k rho c^2 (V_K - W_K) / W_K, W_K the cell volume scaled by its t = 0 ratio to V,
         acting through d|Omega_K|/dx (momentum and energy exact); ``frame="updated"`` only.
         None: ``VOLUME_COUPLING`` of the dimension, 0.1 in 2D (KH 128^2 to t = 2 at the default
-        cfl, the Gresho E0 halved), 0 (off) in 1D, 3D and the total frame. 1 brings E0 to
-        SPH's level, at the price of the vortex's L1.
+        cfl, the Gresho E0 halved), 0 (off) in 1D, 3D, the total frame and for a liquid (Tait,
+        stiffened gas: the standing wave). 1 brings E0 to SPH's level, at the price of the
+        vortex's L1.
     """
 
     name = "efg"
@@ -625,7 +628,10 @@ class EFG(Scheme):
                              "{'balsara': True}")
         vk = p["volume_coupling"]
         if vk is None:
-            vk = VOLUME_COUPLING[dim] if frame == "updated" else 0.0
+            # off for a liquid (Tait, stiffened gas): k rho c^2 with the stiffness's c resists
+            # the rearrangement of a gravity wave (the standing wave's rms deviation from the
+            # linear theory 0.053 -> 0.444 at k = 0.1; docs/methods/efg-hydro.md sec. 11.5)
+            vk = VOLUME_COUPLING[dim] if frame == "updated" and not liquid(sim.eos) else 0.0
         if not (isinstance(vk, (int, float, np.floating)) and not isinstance(vk, bool)
                 and np.isfinite(vk) and vk >= 0):
             raise ValueError(f"efg volume_coupling={vk!r} must be a number >= 0 (the stiffness k "
