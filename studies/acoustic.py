@@ -49,7 +49,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("sound pulse through a contact: 1D reflection/transmission vs the impedance "
                "formula, 2D L2 error vs a scikit-fem reference, every scheme")
-VERSION = 1
+#: 2: efg's 2D default takes the geometric-volume coupling (stop 34)
+VERSION = 2
 
 
 _flows = load_helper(__file__, "_flows")

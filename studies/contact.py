@@ -20,7 +20,8 @@ import numpy as np
 from meshless.study import load_helper
 
 DESCRIPTION = "pressure blip at a 1D/2D contact and the 2D square test for every scheme"
-VERSION = 2
+#: 3: efg's 2D default takes the geometric-volume coupling (stop 34)
+VERSION = 3
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("contact_blip", "square_error")
 

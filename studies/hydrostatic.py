@@ -55,7 +55,8 @@ DESCRIPTION = ("air on water (ratio 10-1000) and a free surface at rest under gr
 #: 3: efg's free-surface defaults (the evolved subzonal reference, relaxed), the standing wave;
 #: 4: mfm runs the stiffened gas (it was "unsupported"); 5: efg's liquid edge viscosity (the
 #: quadratic term only, the default for a stiffened gas in 1D/2D)
-VERSION = 5
+#: 6: efg's 2D default takes the geometric-volume coupling (air on water; a liquid keeps k = 0)
+VERSION = 6
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("air_water_vrms",)
 

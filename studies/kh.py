@@ -34,7 +34,8 @@ import numpy as np
 from meshless.study import load_helper
 
 DESCRIPTION = "McNally KH: M(t) of every scheme vs the pyro grid, density maps, growth ratio"
-VERSION = 1
+#: 2: efg's 2D default takes the geometric-volume coupling (stop 34)
+VERSION = 2
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("kh_growth",)
 

@@ -44,7 +44,8 @@ import numpy as np
 from meshless.study import load_helper
 
 DESCRIPTION = "sharp-contact KH: linear growth rate vs the vortex sheet, the particle gap, maps"
-VERSION = 1
+#: 2: efg's 2D default takes the geometric-volume coupling (stop 34)
+VERSION = 2
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("kh_sharp_growth",)
 

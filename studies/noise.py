@@ -53,7 +53,9 @@ DESCRIPTION = ("Gresho convergence and E0 noise, Keplerian-disc shear noise and 
                "for every scheme")
 #: 2: efg runs the disc (cells cut at the vacuum; it was "unsupported" in 1); 3: efg's
 #: free-surface defaults (the evolved subzonal reference, relaxed)
-VERSION = 3
+#: 4: efg's 2D default takes the geometric-volume coupling, its ``shear`` rows become
+#: ``uncoupled`` (stop 34)
+VERSION = 4
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("e0_noise", "gresho_order")
 

@@ -21,7 +21,8 @@ import numpy as np
 from meshless.study import load_helper
 
 DESCRIPTION = "Sod and Toro-3 shock tubes: L1 error vs N for every scheme, orders, profiles, strong-shock alpha table"
-VERSION = 2
+#: 3: efg's 2D default takes the geometric-volume coupling (stop 34)
+VERSION = 3
 #: the headline questions this study answers (its headline.json; meshless.report)
 ANSWERS = ("strong_shock_l1",)
 

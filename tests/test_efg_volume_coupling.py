@@ -141,7 +141,7 @@ def gresho(n, **kw):
 
 def test_the_2d_default_is_the_coupling_with_the_quarter_term():
     """Since stop 34 efg's 2D default is volume_coupling=0.1 with shear_alpha=0.25 (sec. 11.5);
-    1D, 3D and the total frame keep k = 0 and the full term."""
+    1D and 3D keep k = 0 and the full term, the total frame and a liquid k = 0."""
     from meshless.hydro.efg.scheme import SHEAR_ALPHA, VOLUME_COUPLING
     assert VOLUME_COUPLING == {1: 0.0, 2: 0.1, 3: 0.0} and SHEAR_ALPHA == {1: 1.0, 2: 0.25, 3: 1.0}
     for dim, n, kw, (k, a) in [(1, 32, {}, (0.0, 1.0)), (2, 8, {}, (0.1, 0.25)),
@@ -150,6 +150,12 @@ def test_the_2d_default_is_the_coupling_with_the_quarter_term():
         x, box = jittered(dim, n, seed=1)
         sim = Simulation(uniform_problem(x, box), scheme=EFG(**kw))
         assert (sim.scheme.volume_k, sim.scheme.shear_alpha) == (k, a), (dim, kw)
+    # a liquid (the stiffened-gas column under its free surface) keeps k = 0: its c is the
+    # stiffness's (the standing wave's rms deviation 0.053 -> 0.444 with k = 0.1)
+    sim = Simulation(problems.get("free_surface", n=8), scheme=EFG())
+    assert sim.scheme.volume_k == 0.0
+    assert Simulation(problems.get("free_surface", n=8),
+                      scheme=EFG(volume_coupling=0.1)).scheme.volume_k == 0.1
 
 
 def test_gresho_16_with_the_coupling():

@@ -79,8 +79,10 @@ PINNED = {
                soundwave_2d=2.689, contact=0.7711),
     "spsph": dict(energy=2.089, linear_consistency=-0.9088, soundwave_1d=1.040,
                   soundwave_2d=2.636, contact=0.1142),
-    "efg": dict(galilean=0.01163, linear_consistency=0.1037, soundwave_1d=2.000,
-                soundwave_2d=1.741, contact=0.0),
+    # efg with its 2D default of stop 34 (the geometric-volume coupling, the quarter linear
+    # viscosity term): soundwave_2d 1.741 -> 1.924 (it passes now), galilean 0.01163 -> 0.01064
+    "efg": dict(galilean=0.01064, linear_consistency=0.1037, soundwave_1d=2.000,
+                soundwave_2d=1.924, contact=0.0),
     # energy: exact to round-off since mfm's own KDK on conserved variables (was order 1.911)
     "mfm": dict(linear_consistency=-0.9625, soundwave_1d=1.949, soundwave_2d=1.895,
                 contact=0.1300),
@@ -93,7 +95,7 @@ FAILS = {
     "ydisph": {"linear_consistency", "soundwave_1d", "soundwave_2d"},
     "ve": {"linear_consistency", "soundwave_1d", "contact"},
     "spsph": {"linear_consistency", "soundwave_1d"},
-    "efg": {"galilean", "linear_consistency", "soundwave_2d"},
+    "efg": {"galilean", "linear_consistency"},
     "mfm": {"linear_consistency"},
 }
 #: schemes whose total energy is exact to round-off (the energy row shows the error): its bound
