@@ -711,13 +711,11 @@ class EFG(Scheme):
         if self.hourglass > 0 and "efg_xi" not in ex:
             raise ValueError("efg restart: the checkpoint has no hourglass state (efg_xi); it was "
                              "written with hourglass=0: restart with hourglass=0")
-        if self.volume_k > 0 and "efg_vratio" in ex and "efg_v0" not in ex:
-            # a checkpoint of stop 33 stored r = V0 / G0 only: W = r G
-            ex["efg_v0"], ex["efg_g0"] = ex.pop("efg_vratio"), np.ones(st.n)
         if self.volume_k > 0 and "efg_v0" not in ex:
             raise ValueError("efg restart: the checkpoint has no geometric-volume reference "
-                             "(efg_v0); it was written with volume_coupling=0: restart with "
-                             "volume_coupling=0")
+                             "(efg_v0, efg_g0); it was written with volume_coupling=0 (before "
+                             "2026-12-22 the 2D default) or before the reference was stored "
+                             "as (V0, G0): restart with volume_coupling=0")
         if self.mass in efg_mass.ILU_METHODS and self.rebuild_every == 0 and sim.restarted:
             self._ilu = self._ilu_from_extra(sim)
 
