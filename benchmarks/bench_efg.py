@@ -82,8 +82,10 @@ def make(name, prob):
     if name == "ssph":
         return Simulation(prob, "ssph"), None
     kw = {"mass": ARGS.mass, "tol": 1e-10, **configs(ARGS.window)[name]}
-    if ARGS.volume_coupling and name != "total":
+    if ARGS.volume_coupling is not None and name != "total":
         kw["volume_coupling"] = ARGS.volume_coupling
+    if ARGS.shear_alpha is not None:
+        kw["shear_alpha"] = ARGS.shear_alpha
     sch = EFG(**kw)
     return Simulation(prob, sch), sch
 
@@ -159,9 +161,12 @@ def main(argv=None):
     ap.add_argument("--mass", default=None, help="efg's mass solve (default: the scheme's, ilu)")
     ap.add_argument("--floor", type=float, default=5.0,
                     help="issue 19: the default windowed efg step <= 5x ssph's")
-    ap.add_argument("--volume-coupling", type=float, default=0.0,
-                    help="efg's volume_coupling k (0: off, the default; 0.1 the measured 2D "
-                         "setting, docs/methods/efg-hydro.md sec. 11.5)")
+    ap.add_argument("--volume-coupling", type=float, default=None,
+                    help="efg's volume_coupling k (default: the scheme's, 0.1 in 2D since "
+                         "stop 34; 0 off; docs/methods/efg-hydro.md sec. 11.5)")
+    ap.add_argument("--shear-alpha", type=float, default=None,
+                    help="efg's shear_alpha (default: the scheme's, 0.25 in 2D since stop 34; "
+                         "with --volume-coupling 0 and 1 the earlier 2D default)")
     ap.add_argument("--frames", default="all",
                     help="comma-separated subset of updated, window, total (default all)")
     ARGS = a = ap.parse_args(argv)
@@ -223,7 +228,8 @@ def main(argv=None):
         row += f"{res[name]['breakdown']['step']:12.3f}         "
     print(row)
     print("\nshare of the efg step taken by the terms of issue 19 (subcell operator, subzonal "
-          f"pressures, viscosity limiter, geometric-volume pressure at k = {a.volume_coupling:g}):")
+          f"pressures, viscosity limiter, geometric-volume pressure at k = "
+          f"{'the default' if a.volume_coupling is None else f'{a.volume_coupling:g}'}):")
     for name in names[1:]:
         b = res[name]["breakdown"]
         parts = ", ".join(f"{t} {100 * b[t] / b['step']:.1f}%" for t in NEW_TERMS)

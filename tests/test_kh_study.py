@@ -116,11 +116,12 @@ def test_kh_study_quick_end_to_end(tmp_path, monkeypatch):
 #: measured M(t = 1) at 128^2, flow settings = the 2D defaults (run_case at n = 128 to t = 1.5;
 #: docs/studies-2d.md)
 MEASURED_M1_128 = {"ssph": 0.05147, "ssph-ac": 0.0501, "disph": 0.05382, "ydisph": 0.05361,
-                   "ve": 0.05353, "spsph": 0.05382, "mfm": 0.04859, "efg": 0.03925}
+                   "ve": 0.05353, "spsph": 0.05382, "mfm": 0.04859, "efg": 0.04073}
 # efg 0.01466 (0.311 x grid, broke down at t = 1.085) -> 0.03925 (0.832, runs), re-measured
 # 2026-12-21 in the full tier after issue 19's subzonal pressures and limited viscosity: the
 # pin had not been re-run since; the "efg < 0.5 x grid" bound it carried became false and is
-# replaced by the 20% every other scheme meets
+# replaced by the 20% every other scheme meets; -> 0.04073 (0.863) with efg's 2D default of stop 34
+# (the geometric-volume coupling; run_case at n = 128 to t = 1, one core, 7.3 min)
 
 
 def _m_at(r, t):
