@@ -802,3 +802,19 @@ def test_singular_phi_in_the_ilu_is_a_clear_error():
         efg_mass.ilu(phi)
     with pytest.raises(ValueError, match="kappa about 2"):
         efg_mass.MassSolver(phi, np.ones(3), method="lu")
+
+
+def test_rebuild_shear_trigger_off_and_on():
+    """``rebuild_shear`` (the face-shear rebuild trigger of the windowed frame): None switches it
+    off (it raised a TypeError inside the step until stop 34), so only the window of 10 steps
+    and the volume-strain trigger rebuild; a tiny threshold rebuilds the operators at every
+    step of a shearing flow."""
+    def builds(rs, steps=12):
+        sim = Simulation(problems.get("kh", n=16), scheme=EFG(rebuild_shear=rs))
+        b0 = sim.scheme._builds
+        for _ in range(steps):
+            sim.step(sim.dt_next)
+        return sim.scheme._builds - b0
+    off, tiny = builds(None), builds(1e-9)
+    print(f"operator builds in 12 steps: rebuild_shear=None {off}, 1e-9 {tiny}")
+    assert off <= 2 and tiny >= 11

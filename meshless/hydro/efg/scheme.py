@@ -1135,9 +1135,9 @@ class EFG(Scheme):
             if self.frame == "updated":
                 ref = int(ex["efg_refstep"][0])
                 strain = float(np.max(np.abs(V0 / ex["efg_Vref"] - 1.0)))
-                shear = self._face_strain(sim, x0, ex["efg_X"]) if self.rebuild_shear else 0.0
+                shear = self._face_strain(sim, x0, ex["efg_X"]) if self.rebuild_shear else None
                 if step - ref >= self.rebuild_every or strain > self.rebuild_strain \
-                        or shear > self.rebuild_shear:
+                        or (shear is not None and shear > self.rebuild_shear):
                     self._set_reference(sim, x0, V0, step)
             ops1 = ops2 = self._ops
             fresh1 = int(ex["efg_refstep"][0]) == step
