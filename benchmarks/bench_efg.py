@@ -86,6 +86,8 @@ def make(name, prob):
         kw["volume_coupling"] = ARGS.volume_coupling
     if ARGS.shear_alpha is not None:
         kw["shear_alpha"] = ARGS.shear_alpha
+    if ARGS.rebuild_shear is not None and name != "total":
+        kw["rebuild_shear"] = ARGS.rebuild_shear
     sch = EFG(**kw)
     return Simulation(prob, sch), sch
 
@@ -167,6 +169,9 @@ def main(argv=None):
     ap.add_argument("--shear-alpha", type=float, default=None,
                     help="efg's shear_alpha (default: the scheme's, 0.25 in 2D since stop 34; "
                          "with --volume-coupling 0 and 1 the earlier 2D default)")
+    ap.add_argument("--rebuild-shear", type=float, default=None,
+                    help="efg's rebuild_shear (the face-shear rebuild trigger; default the "
+                         "scheme's, 0.05)")
     ap.add_argument("--frames", default="all",
                     help="comma-separated subset of updated, window, total (default all)")
     ARGS = a = ap.parse_args(argv)
