@@ -35,7 +35,8 @@ from meshless.study import load_helper
 
 DESCRIPTION = ("cost of every scheme: time per step vs N (2D), the efg breakdown and mass-solve "
                "iterations, work-precision for Sod and the square")
-VERSION = 2
+#: 3: efg's 2D default takes the geometric-volume coupling (stop 34)
+VERSION = 3
 
 EFG_FRAMES = {"updated": {"rebuild_every": 0}, "rebuild_every=10": {"rebuild_every": 10},
               "total": {"frame": "total"}}

@@ -275,8 +275,9 @@ def test_linear_term_outside_compressions_conserves_and_is_gated():
     momentum to round-off and the energy identity (the factor is inside q_f, whose work is the
     heat); a gate open on every face gives the full term bitwise, a gate shut on every face the
     constant c_L a_s (to round-off: the factor is applied to the jump, not to c_L), and
-    shear_alpha=0.25 at SHEAR_GATE (the 2D default) lies in between (1 is the full term, the
-    1D and 3D default). The volume coupling is off, so that the faces' viscosity is alone."""
+    shear_alpha=0.25 at SHEAR_GATE (the 2D default with the coupling) lies in between (1 is the
+    full term, the default without the coupling). The volume coupling is off, so that the
+    faces' viscosity is alone."""
     from meshless.hydro.efg.scheme import SHEAR_ALPHA, SHEAR_GATE
     assert SHEAR_ALPHA == {1: 1.0, 2: 0.25, 3: 1.0} and SHEAR_GATE == (0.1, 0.5)
     x, box = jittered(2, 14, seed=5)
@@ -294,10 +295,10 @@ def test_linear_term_outside_compressions_conserves_and_is_gated():
         assert abs(rate) < 1e-14 * scale and mom < 1e-15
         return sim, st.a.copy()
 
-    sim, a_def = accel()
+    sim, a_def = accel(shear_alpha=0.25)
     assert sim.scheme.shear_alpha == 0.25 and sim.scheme.shear_gate == SHEAR_GATE
-    sim, a_full = accel(shear_alpha=1.0)
-    assert sim.scheme.shear_alpha == 1.0
+    sim, a_full = accel()
+    assert sim.scheme.shear_alpha == 1.0              # uncoupled: the full term by default
     _, a_open = accel(shear_alpha=0.25, shear_gate=(-1e9, -1e9 + 1.0))
     _, a_shut = accel(shear_alpha=0.25, shear_gate=(1e8, 1e9))
     _, a_const = accel(shear_alpha=1.0, av={"alpha": 0.25, "beta": 2.0})

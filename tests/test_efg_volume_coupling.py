@@ -141,19 +141,22 @@ def gresho(n, **kw):
 
 def test_the_2d_default_is_the_coupling_with_the_quarter_term():
     """Since stop 34 efg's 2D default is volume_coupling=0.1 with shear_alpha=0.25 (sec. 11.5);
-    1D and 3D keep k = 0 and the full term, the total frame and a liquid k = 0."""
+    1D, 3D, the total frame and a liquid keep k = 0, and without the coupling the full linear
+    term is the default (the quarter alone breaks Gresho 64^2 down in the total frame at
+    t = 0.98, measured stop 34, and KH 128^2 at t = 1.33)."""
     from meshless.hydro.efg.scheme import SHEAR_ALPHA, VOLUME_COUPLING
     assert VOLUME_COUPLING == {1: 0.0, 2: 0.1, 3: 0.0} and SHEAR_ALPHA == {1: 1.0, 2: 0.25, 3: 1.0}
     for dim, n, kw, (k, a) in [(1, 32, {}, (0.0, 1.0)), (2, 8, {}, (0.1, 0.25)),
-                               (3, 6, {}, (0.0, 1.0)), (2, 8, {"frame": "total"}, (0.0, 0.25)),
-                               (2, 8, {"volume_coupling": 0.0}, (0.0, 0.25))]:
+                               (3, 6, {}, (0.0, 1.0)), (2, 8, {"frame": "total"}, (0.0, 1.0)),
+                               (2, 8, {"volume_coupling": 0.0}, (0.0, 1.0)),
+                               (2, 8, {"volume_coupling": 0.0, "shear_alpha": 0.25}, (0.0, 0.25))]:
         x, box = jittered(dim, n, seed=1)
         sim = Simulation(uniform_problem(x, box), scheme=EFG(**kw))
         assert (sim.scheme.volume_k, sim.scheme.shear_alpha) == (k, a), (dim, kw)
     # a liquid (the stiffened-gas column under its free surface) keeps k = 0: its c is the
     # stiffness's (the standing wave's rms deviation 0.053 -> 0.444 with k = 0.1)
     sim = Simulation(problems.get("free_surface", n=8), scheme=EFG())
-    assert sim.scheme.volume_k == 0.0
+    assert sim.scheme.volume_k == 0.0 and sim.scheme.shear_alpha == 1.0
     assert Simulation(problems.get("free_surface", n=8),
                       scheme=EFG(volume_coupling=0.1)).scheme.volume_k == 0.1
 

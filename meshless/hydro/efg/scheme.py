@@ -94,7 +94,9 @@ SHOCK_ON = (0.02, 0.1)
 #: dimension (``shear_alpha``; docs/methods/efg-hydro.md sec. 11.4). 2D keeps a quarter: with
 #: the 2D volume coupling (VOLUME_COUPLING) it meets the Gresho floors (L1 0.0653 at 32^2,
 #: order 1.11 over 16..32) and carries KH 128^2 to t = 2 (M/grid(1) 0.869); alone it broke
-#: KH 128^2 down at t = 1.33 (sec. 11.5). 1D and 3D keep the full term (unmeasured there)
+#: KH 128^2 down at t = 1.33 (sec. 11.5), and Gresho 64^2 in the total frame at t = 0.98, so
+#: it is the default only where the coupling is on (VOLUME_COUPLING > 0: 2D, updated frame, not
+#: a liquid); 1D, 3D and the uncoupled runs keep the full term
 SHEAR_ALPHA = {1: 1.0, 2: 0.25, 3: 1.0}
 #: stiffness k of the geometric-volume pressure by dimension (``volume_coupling``; sec. 11.5).
 #: 2D: 0.1, the disorder control of the stirred flows (KH 128^2 to t = 2 at cfl 0.3, Gresho
@@ -342,7 +344,7 @@ def check_support(phi, kappa, n_ngb_equiv, dim, order, limit=MIN_SINGULAR):
 
 def _shear_settings(alpha, gate, dim):
     """(shear_alpha, shear_gate) from the parameters (None: :data:`SHEAR_ALPHA` of ``dim``,
-    :data:`SHEAR_GATE`), checked."""
+    :data:`SHEAR_GATE`), checked; ``dim`` is 1 (the full term) when the coupling is off."""
     a = SHEAR_ALPHA[dim] if alpha is None else alpha
     try:
         a = float(a)
@@ -351,8 +353,7 @@ def _shear_settings(alpha, gate, dim):
     if not 0.0 <= a <= 1.0:
         raise ValueError(f"efg shear_alpha={alpha!r} must be in [0, 1]: the fraction of the "
                          f"edge viscosity's linear term kept outside compressions (default "
-                         f"{SHEAR_ALPHA[dim]:g} in {dim}D; 1 the full term everywhere, 0.25 "
-                         f"the 2D default)")
+                         f"1, the full term everywhere; 0.25 in 2D with the volume coupling)")
     g = SHEAR_GATE if gate is None else gate
     try:
         g = (float(g[0]), float(g[1])) if len(g) == 2 else None
@@ -436,9 +437,9 @@ class EFG(Scheme):
     shear_alpha : float or None
         The fraction of the linear term c_L kept where the flow does not compress (a cell
         compression -div v l / c below ``shear_gate[0]``; full c_L above ``shear_gate[1]``,
-        linear in between; sec. 11.4). None: ``SHEAR_ALPHA`` of the dimension, 0.25 in 2D
-        (with the 2D volume coupling: the Gresho floors and KH 128^2 to t = 2, sec. 11.5),
-        1 (the full term) in 1D and 3D.
+        linear in between; sec. 11.4). None: 0.25 where the volume coupling is on (2D: with
+        it, the Gresho floors and KH 128^2 to t = 2, sec. 11.5), else 1, the full term (1D,
+        3D, the total frame, a liquid, ``volume_coupling=0``).
     shear_gate : (C0, C1) or None
         The compressions of that switch (None: ``SHEAR_GATE`` = (0.1, 0.5)).
     grow : bool
@@ -616,7 +617,6 @@ class EFG(Scheme):
         m = np.asarray(sim.state.m, float)
         self._mass_contrast = bool(m.max() > 1.5 * m.min())
         self.limit_quadratic = bool(p["limit_quadratic"])
-        self.shear_alpha, self.shear_gate = _shear_settings(p["shear_alpha"], p["shear_gate"], dim)
         if not isinstance(p["grow"], (bool, np.bool_)):
             raise ValueError(f"efg grow={p['grow']!r} must be True or False (dilate the MLS "
                              "supports at face points no support covers)")
@@ -640,6 +640,11 @@ class EFG(Scheme):
             raise ValueError(f"efg volume_coupling={vk!r} needs frame='updated' (the total frame "
                              "keeps the t = 0 cells, whose volumes do not follow the particles)")
         self.volume_k = float(vk)
+        # the quarter linear term is the 2D default only with the coupling, which keeps it
+        # stable (alone: KH 128^2 breaks down at t = 1.33, Gresho 64^2 in the total frame at
+        # t = 0.98); without the coupling the full term is the default
+        self.shear_alpha, self.shear_gate = _shear_settings(
+            p["shear_alpha"], p["shear_gate"], dim if self.volume_k > 0 else 1)
         self.history = []
         self.timers = {}
 
